@@ -1,0 +1,3 @@
+within TeaPlucking;
+package Interfaces "Connectors"
+end Interfaces;
