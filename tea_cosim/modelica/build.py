@@ -173,6 +173,7 @@ def _model_info_h(model, guid, work, iwork):
     text += _c_array("PARAM_MAX", "double", [bound(p, "max", "HUGE_VAL") for p in model.parameters])
     text += _c_array("PARAM_NAMES", "char *const", [_c_string(p.name) for p in model.parameters])
     text += _c_array("STATE_NAMES", "char *const", [_c_string(s.name) for s in model.states])
+    text += _c_array("INPUT_NAMES", "char *const", [_c_string(u.name) for u in model.inputs])
     text += _c_array("CHECK_MESSAGES", "char *const", [_c_string(m) for _, m in model.asserts])
     text += _c_array("BOOLEAN_ALG_INDEX", "int", [str(i) for i in booleans])
     return text

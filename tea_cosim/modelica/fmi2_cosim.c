@@ -40,14 +40,22 @@ typedef struct {
 } Instance;
 
 static void logf_(Instance *m, fmi2Status status, const char *category, const char *fmt, ...) {
-    char buf[512];
+    char buf[512], esc[1024];
+    size_t i, j = 0;
     va_list ap;
     if (!m || !m->cb || !m->cb->logger) return;
     if (status == fmi2OK && !m->logging) return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    m->cb->logger(m->cb->componentEnvironment, m->name, status, category, "%s", buf);
+    /* pass the formatted text as the format itself (importers such as ctypes callbacks cannot read
+       varargs), with every '%' doubled so that a printf-style logger prints it unchanged */
+    for (i = 0; buf[i] && j + 2 < sizeof esc; i++) {
+        esc[j++] = buf[i];
+        if (buf[i] == '%') esc[j++] = '%';
+    }
+    esc[j] = 0;
+    m->cb->logger(m->cb->componentEnvironment, m->name, status, category, esc);
 }
 
 static void eval_rhs(Instance *m, const double *x, const double *u, double *xdot) {
@@ -201,7 +209,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fmi2Error;
         }
         if (!isfinite(value[i])) {
-            logf_(m, fmi2Error, "error", "fmi2SetReal: value %g for reference %u is not finite", value[i], vr[i]);
+            if (vr[i] >= VR_INPUT0 && vr[i] < VR_STATE0)
+                logf_(m, fmi2Error, "error", "fmi2SetReal: input %s = %g is not finite", INPUT_NAMES[vr[i] - VR_INPUT0], value[i]);
+            else if (vr[i] < VR_INPUT0)
+                logf_(m, fmi2Error, "error", "fmi2SetReal: parameter %s = %g is not finite", PARAM_NAMES[vr[i]], value[i]);
+            else
+                logf_(m, fmi2Error, "error", "fmi2SetReal: value %g for reference %u is not finite", value[i], vr[i]);
             return fmi2Error;
         }
         if (m->initialized && vr[i] < VR_INPUT0) {

@@ -1,0 +1,316 @@
+"""The plant FMU as a Python object: open once, set a leaf, reset, step, read.
+
+Every FMI call goes through :meth:`Plant._call`, which raises :class:`~tea_cosim.errors.FMICallError` naming
+the call, its status, the simulation time and what the FMU logged. The stepping path calls the ctypes
+functions fmpy loaded with arrays allocated once, so a step costs four foreign calls and no Python
+allocation beyond the outputs' array.
+
+Examples
+--------
+>>> from tea_cosim.plant import Plant
+>>> with Plant() as plant:                                   # doctest: +SKIP
+...     plant.reset(branchStiffness=500.0)
+...     for i in range(100):
+...         plant.step(0.01, y=0.0, z=0.0001 * i, theta_x=0.0, vz=0.01)
+...     plant.outputs()["Fz"]
+"""
+
+import ctypes
+import shutil
+import tempfile
+import weakref
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FMICallError, FMUError, InputError
+from .modelica.build import check_fmu, default_fmu_path
+
+__all__ = ["Plant", "INPUTS", "OUTPUTS", "FLAGS", "LEAF_PARAMETERS"]
+
+#: Real inputs of the plant, in the order :meth:`Plant.step` sets them.
+INPUTS = ("y", "z", "thetaX", "dz")
+#: Real outputs read after every step, in this order (see :meth:`Plant.outputs`).
+OUTPUTS = (
+    "Fy", "Fz", "Mx", "petioleTension", "petioleBaseMoment", "fractureCriterion", "petioleDamage",
+    "slip", "gripLateralForce", "tearDamage", "branchLift",
+)
+#: Boolean outputs: how the leaf came off.
+FLAGS = ("detached", "pulledOut", "torn")
+#: The leaf and branch properties a trial may set (the FMU's parameters, less the solver's step).
+LEAF_PARAMETERS = (
+    "branchStiffness", "branchLateralStiffness", "branchMass", "branchDamping", "petioleLength",
+    "petioleAxialStiffness", "petioleAxialDamping", "petioleBendingStiffness", "petioleTensileStrength",
+    "petioleBendingStrength", "petioleFractureTime", "gripNormalForce", "gripFriction", "gripSlipViscosity",
+    "gripLength", "bladeTearStrength", "bladeTearTime", "bladeTearEnergy",
+)
+
+_STATUS_OK_MAX = 1  # fmi2OK, fmi2Warning
+
+
+def _cleanup(slave_ref, tmpdir):
+    slave = slave_ref()
+    if slave is not None:
+        try:
+            slave.freeInstance()
+            slave.freeLibrary()
+        except Exception:  # pragma: no cover - best effort at interpreter exit
+            pass
+    shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+class Plant:
+    """A co-simulation instance of the leaf-on-branch FMU.
+
+    Parameters
+    ----------
+    fmu_path : path-like, optional
+        The FMU; the project's committed ``fmus/LeafOnBranch.fmu`` by default.
+    internal_step : float, optional
+        The FMU's internal RK4 step (s); the FMU's default (0.5 ms) when None.
+    check : bool
+        Check that the FMU is present, valid and built from the current Modelica sources (default True).
+    instance_name : str
+        Name the FMU uses in its log messages.
+
+    Attributes
+    ----------
+    fmu_path : pathlib.Path
+    model_description : fmpy.model_description.ModelDescription
+    parameter_defaults : dict of str to float
+        The FMU's start values of :data:`LEAF_PARAMETERS`.
+    time : float
+        Current simulation time (s).
+    """
+
+    def __init__(self, fmu_path=None, internal_step=None, check=True, instance_name="plant"):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+
+        self.fmu_path = Path(fmu_path or default_fmu_path())
+        if not self.fmu_path.is_file():
+            raise FMUError(f"Parameter `fmu_path`: FMU missing: {self.fmu_path} does not exist")
+        if check:
+            check_fmu(self.fmu_path, validate=False)
+        try:
+            md = read_model_description(str(self.fmu_path))
+        except Exception as exc:
+            raise FMUError(f"Parameter `fmu_path`: {self.fmu_path} is not a readable FMU ({exc})") from exc
+        if md.coSimulation is None:
+            raise FMUError(f"FMU {self.fmu_path} offers no Co-Simulation interface")
+        self.model_description = md
+        self._vars = {v.name: v for v in md.modelVariables}
+        for name in INPUTS + OUTPUTS + FLAGS + LEAF_PARAMETERS:
+            if name not in self._vars:
+                raise FMUError(f"FMU {self.fmu_path} has no variable {name!r}")
+        self.parameter_defaults = {n: float(self._vars[n].start) for n in LEAF_PARAMETERS}
+        self._tmpdir = tempfile.mkdtemp(prefix="tea_plant_")
+        try:
+            extract(str(self.fmu_path), self._tmpdir)
+            self._slave = FMU2Slave(
+                guid=md.guid, unzipDirectory=self._tmpdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=instance_name,
+            )
+        except Exception as exc:
+            shutil.rmtree(self._tmpdir, ignore_errors=True)
+            raise FMUError(f"cannot load the binary of {self.fmu_path}: {exc}") from exc
+        self._messages = []
+
+        def logger(env, name, status, category, message):
+            self._messages.append(message.decode("utf-8", "replace") if message else "")
+            del self._messages[:-20]
+
+        self._logger = fmi2CallbackLoggerTYPE(logger)  # kept alive with the instance
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        try:
+            self._slave.instantiate(callbacks=self._callbacks)
+        except Exception as exc:
+            shutil.rmtree(self._tmpdir, ignore_errors=True)
+            raise FMICallError("fmi2Instantiate", 3, message="; ".join(self._messages) or str(exc)) from exc
+        self._finalizer = weakref.finalize(self, _cleanup, weakref.ref(self._slave), self._tmpdir)
+        self._fn = self._slave._functions
+        self._component = self._slave.component
+        vr = lambda names: (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])  # noqa: E731
+        self._vr_inputs = vr(INPUTS)
+        self._vr_outputs = vr(OUTPUTS)
+        self._vr_flags = vr(FLAGS)
+        self._vr_derivs = vr(INPUTS[:3])
+        self._order = (ctypes.c_int * 3)(1, 1, 1)
+        self._in_buf = (ctypes.c_double * len(INPUTS))()
+        self._der_buf = (ctypes.c_double * 3)()
+        self._out = np.zeros(len(OUTPUTS))
+        self._out_ptr = self._out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._flag_buf = (ctypes.c_int * len(FLAGS))()
+        self._internal_step = internal_step
+        self.time = 0.0
+        self._initialized = False
+        self.parameters = dict(self.parameter_defaults)
+
+    # ------------------------------------------------------------------ FMI plumbing
+    def _call(self, name, *args):
+        status = self._fn[name](self._component, *args)
+        if status > _STATUS_OK_MAX:
+            message = "; ".join(self._messages[-3:])
+            self._messages.clear()
+            raise FMICallError(name, status, time=self.time, message=message)
+        return status
+
+    def _set_real(self, names, values):
+        vrs = (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])
+        vals = (ctypes.c_double * len(names))(*values)
+        self._call("fmi2SetReal", vrs, len(names), vals)
+
+    # ------------------------------------------------------------------ public API
+    def reset(self, **parameters):
+        """Start a new trial at t = 0 with the given leaf parameters (the rest at the FMU's defaults).
+
+        Parameters
+        ----------
+        **parameters : float
+            Any of :data:`LEAF_PARAMETERS`, by name.
+
+        Raises
+        ------
+        InputError
+            For an unknown name, a non-finite value or one outside the variable's bounds.
+        FMICallError
+            If the FMU refuses the parameters (its asserts).
+        """
+        values = dict(self.parameter_defaults)
+        for name, value in parameters.items():
+            if name not in self.parameter_defaults:
+                raise InputError(
+                    f"Parameter `{name}`: not a parameter of {self.fmu_path.name}; expected one of "
+                    + ", ".join(LEAF_PARAMETERS)
+                )
+            try:
+                v = float(value)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"Parameter `{name}`: expected a number, got {value!r}") from exc
+            var = self._vars[name]
+            lo = float(var.min) if var.min is not None else -np.inf
+            hi = float(var.max) if var.max is not None else np.inf
+            if not np.isfinite(v) or v < lo or v > hi:
+                unit = f" {var.unit}" if var.unit else ""
+                raise InputError(f"Parameter `{name}`: must be finite and within [{lo:g}, {hi:g}]{unit}, got {value!r}")
+            values[name] = v
+        if self._initialized:
+            self._call("fmi2Reset")
+        self._initialized = False
+        self.time = 0.0
+        self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+        names = list(values)
+        vals = [values[n] for n in names]
+        if self._internal_step is not None:
+            names.append("internalStepSize")
+            vals.append(float(self._internal_step))
+        self._set_real(names, vals)
+        self._call("fmi2EnterInitializationMode")
+        self._call("fmi2ExitInitializationMode")
+        self._initialized = True
+        self.parameters = values
+        return self
+
+    def step(self, dt, y, z, theta_x, vy=0.0, vz=0.0, wx=0.0):
+        """Advance by ``dt`` with the hand at (y, z, theta_x) moving at (vy, vz, wx).
+
+        The pose is set at the start of the step and extrapolated linearly with the velocities over it
+        (FMI input derivatives), so a coarse step follows a moving hand.
+
+        Parameters
+        ----------
+        dt : float
+            Communication step (s), > 0.
+        y, z : float
+            Grasp point displacement from the grasp pose (m).
+        theta_x : float
+            Hand rotation about X from the grasp pose (rad).
+        vy, vz : float
+            Their rates (m/s); ``vz`` also feeds the petiole's damping.
+        wx : float
+            Rate of ``theta_x`` (rad/s).
+        """
+        if not self._initialized:
+            raise FMUError("Plant.step called before Plant.reset")
+        buf = self._in_buf
+        buf[0], buf[1], buf[2], buf[3] = y, z, theta_x, vz
+        der = self._der_buf
+        der[0], der[1], der[2] = vy, vz, wx
+        self._call("fmi2SetReal", self._vr_inputs, 4, buf)
+        self._call("fmi2SetRealInputDerivatives", self._vr_derivs, 3, self._order, der)
+        self._call("fmi2DoStep", self.time, dt, 1)
+        self.time += dt
+
+    def read_outputs(self):
+        """The Real outputs as an array of shape (len(OUTPUTS),), in the order of :data:`OUTPUTS` (a view
+        refreshed by each call: copy it to keep it)."""
+        self._call("fmi2GetReal", self._vr_outputs, len(OUTPUTS), self._out_ptr)
+        return self._out
+
+    def read_flags(self):
+        """The Boolean outputs as a tuple of bool, in the order of :data:`FLAGS`."""
+        self._call("fmi2GetBoolean", self._vr_flags, len(FLAGS), self._flag_buf)
+        return tuple(bool(v) for v in self._flag_buf)
+
+    def outputs(self):
+        """All outputs by name (Real and Boolean)."""
+        out = dict(zip(OUTPUTS, self.read_outputs().tolist()))
+        out.update(zip(FLAGS, self.read_flags()))
+        return out
+
+    def run(self, time, y, z, theta_x, **parameters):
+        """Reset with ``parameters`` and drive the plant along sampled hand trajectories.
+
+        Parameters
+        ----------
+        time : array_like, shape (n,)
+            Strictly increasing sample times (s), starting at 0.
+        y, z, theta_x : array_like, shape (n,)
+            The hand's displacement at those times; velocities are taken as the slopes between samples.
+        **parameters : float
+            Leaf parameters for :meth:`reset`.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``time`` and every name of :data:`OUTPUTS` and :data:`FLAGS`, each of shape (n,).
+        """
+        from ._validation import as_finite_array
+
+        t = as_finite_array(time, "time", ndim=1)
+        arrays = [as_finite_array(a, n, shape=(t.size,)) for a, n in ((y, "y"), (z, "z"), (theta_x, "theta_x"))]
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise InputError("Parameter `time`: expected at least 2 strictly increasing samples")
+        self.reset(**parameters)
+        dt = np.diff(t)
+        rates = [np.diff(a) / dt for a in arrays]
+        out = np.empty((t.size, len(OUTPUTS)))
+        flags = np.zeros((t.size, len(FLAGS)), dtype=bool)
+        out[0] = self.read_outputs()
+        flags[0] = self.read_flags()
+        for i in range(t.size - 1):
+            self.step(dt[i], arrays[0][i], arrays[1][i], arrays[2][i], rates[0][i], rates[1][i], rates[2][i])
+            out[i + 1] = self.read_outputs()
+            flags[i + 1] = self.read_flags()
+        result = {"time": t}
+        result.update({n: out[:, k] for k, n in enumerate(OUTPUTS)})
+        result.update({n: flags[:, k] for k, n in enumerate(FLAGS)})
+        return result
+
+    def close(self):
+        """Free the FMU instance and delete its extracted files (also done when the object is collected)."""
+        self._finalizer()
+
+    @property
+    def closed(self):
+        return not self._finalizer.alive
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
