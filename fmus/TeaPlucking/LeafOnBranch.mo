@@ -10,13 +10,13 @@ model LeafOnBranch "A tea leaf gripped near its petiole, on a compliant branch, 
   parameter TeaPlucking.SI.TranslationalDampingConstant petioleAxialDamping(final min=0) = 20 "Axial material damping of the petiole";
   parameter TeaPlucking.SI.BendingStiffness petioleBendingStiffness(final min=1e-9) = 2.5e-5 "Bending stiffness EI of the petiole";
   parameter TeaPlucking.SI.Force petioleTensileStrength(final min=1e-3) = 6 "Pull that breaks the petiole without bending";
-  parameter TeaPlucking.SI.Torque petioleBendingStrength(final min=1e-6) = 1.2e-3 "Base moment that breaks the petiole without pull";
+  parameter TeaPlucking.SI.Torque petioleBendingStrength(final min=1e-6) = 2.0e-3 "Base moment that breaks the petiole without pull";
   parameter TeaPlucking.SI.Time petioleFractureTime(final min=1e-3) = 0.3 "Time constant of petiole damage growth";
   parameter TeaPlucking.SI.Force gripNormalForce(final min=0) = 10 "Total pinch force of the fingers on the leaf";
   parameter TeaPlucking.SI.DimensionlessRatio gripFriction(final min=0) = 0.5 "Friction coefficient between finger pads and leaf";
   parameter TeaPlucking.SI.TranslationalDampingConstant gripSlipViscosity(final min=1) = 10 "Extra force per slip speed beyond static friction";
   parameter TeaPlucking.SI.Length gripLength(final min=1e-4) = 0.012 "Length of leaf held between the fingers";
-  parameter TeaPlucking.SI.Force bladeTearStrength(final min=1e-3) = 0.3 "Lateral load the blade carries at the fingers without tearing";
+  parameter TeaPlucking.SI.Force bladeTearStrength(final min=1e-3) = 0.12 "Lateral load the blade carries at the fingers without tearing";
   parameter TeaPlucking.SI.Time bladeTearTime(final min=1e-3) = 0.15 "Time constant of tear damage growth";
   parameter TeaPlucking.SI.Energy bladeTearEnergy(final min=1e-6) = 0.1 "Frictional work under load that tears the blade";
   // ---- the hand's motion, from the grasp pose ----

@@ -4,7 +4,7 @@ model Grip "Fingers pinching the leaf: rigid across, Coulomb-limited along the l
   parameter TeaPlucking.SI.DimensionlessRatio frictionCoefficient(final min=0) = 0.5 "Friction coefficient between finger pads and the leaf (assumption: rubber on a waxy leaf)";
   parameter TeaPlucking.SI.TranslationalDampingConstant slipViscosity(final min=1) = 10 "Extra force per slip speed once static friction is exceeded (assumption; regularises stick-slip)";
   parameter TeaPlucking.SI.Length heldLength(final min=1e-4) = 0.012 "Length of leaf held between the fingers; slipping farther pulls it out";
-  parameter TeaPlucking.SI.Force tearStrength(final min=1e-3) = 0.3 "Lateral load the blade carries at the fingers without tearing (assumption)";
+  parameter TeaPlucking.SI.Force tearStrength(final min=1e-3) = 0.12 "Lateral load the blade carries at the fingers without tearing (assumption: below 2*bendingStrength/length, so that a sideways pull tears the blade before it breaks the petiole)";
   parameter TeaPlucking.SI.Time tearTime(final min=1e-3) = 0.15 "Time constant of tear damage growth under lateral overload";
   parameter TeaPlucking.SI.Energy tearEnergy(final min=1e-6) = 0.1 "Frictional work under load that tears the blade by itself (assumption)";
   TeaPlucking.Interfaces.Frame frame_a "Hand side";

@@ -5,7 +5,7 @@ model Petiole "Petiole from its base on the branch node to the grip: Euler-Berno
   parameter TeaPlucking.SI.TranslationalDampingConstant axialDamping(final min=0) = 20 "Axial material damping (damps the node's fast mode)";
   parameter TeaPlucking.SI.BendingStiffness bendingStiffness(final min=1e-9) = 2.5e-5 "Bending stiffness EI (E about 0.1 GPa, diameter about 1.5 mm)";
   parameter TeaPlucking.SI.Force tensileStrength(final min=1e-3) = 6 "Pull that breaks the petiole without bending (a few newtons)";
-  parameter TeaPlucking.SI.Torque bendingStrength(final min=1e-6) = 1.2e-3 "Base moment that breaks the petiole without pull";
+  parameter TeaPlucking.SI.Torque bendingStrength(final min=1e-6) = 2.0e-3 "Base moment that breaks the petiole without pull";
   parameter TeaPlucking.SI.Time fractureTime(final min=1e-3) = 0.3 "Time constant of damage growth while the criterion exceeds 1";
   input TeaPlucking.SI.DimensionlessRatio engagement "1 while the leaf links hand and branch, 0 once it is off";
   input TeaPlucking.SI.Velocity elongationRate "Rate of axial elongation (for the damping)";
