@@ -144,6 +144,13 @@ class Plant:
         self._out = np.zeros(len(OUTPUTS))
         self._out_ptr = self._out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._flag_buf = (ctypes.c_int * len(FLAGS))()
+        self._flags = np.frombuffer(self._flag_buf, dtype=np.intc)
+        # the hot path calls these ctypes functions directly (argtypes set by fmpy)
+        self._set_real_fn = self._fn["fmi2SetReal"]
+        self._set_der_fn = self._fn["fmi2SetRealInputDerivatives"]
+        self._do_step_fn = self._fn["fmi2DoStep"]
+        self._get_real_fn = self._fn["fmi2GetReal"]
+        self._get_bool_fn = self._fn["fmi2GetBoolean"]
         self._internal_step = internal_step
         self.time = 0.0
         self._initialized = False
@@ -153,10 +160,13 @@ class Plant:
     def _call(self, name, *args):
         status = self._fn[name](self._component, *args)
         if status > _STATUS_OK_MAX:
-            message = "; ".join(self._messages[-3:])
-            self._messages.clear()
-            raise FMICallError(name, status, time=self.time, message=message)
+            self._raise(name, status)
         return status
+
+    def _raise(self, name, status):
+        message = "; ".join(self._messages[-3:])
+        self._messages.clear()
+        raise FMICallError(name, status, time=self.time, message=message)
 
     def _set_real(self, names, values):
         vrs = (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])
@@ -239,21 +249,36 @@ class Plant:
         buf[0], buf[1], buf[2], buf[3] = y, z, theta_x, vz
         der = self._der_buf
         der[0], der[1], der[2] = vy, vz, wx
-        self._call("fmi2SetReal", self._vr_inputs, 4, buf)
-        self._call("fmi2SetRealInputDerivatives", self._vr_derivs, 3, self._order, der)
-        self._call("fmi2DoStep", self.time, dt, 1)
+        c = self._component
+        status = self._set_real_fn(c, self._vr_inputs, 4, buf)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2SetReal", status)
+        status = self._set_der_fn(c, self._vr_derivs, 3, self._order, der)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2SetRealInputDerivatives", status)
+        status = self._do_step_fn(c, self.time, dt, 1)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2DoStep", status)
         self.time += dt
 
     def read_outputs(self):
         """The Real outputs as an array of shape (len(OUTPUTS),), in the order of :data:`OUTPUTS` (a view
         refreshed by each call: copy it to keep it)."""
-        self._call("fmi2GetReal", self._vr_outputs, len(OUTPUTS), self._out_ptr)
+        status = self._get_real_fn(self._component, self._vr_outputs, len(OUTPUTS), self._out_ptr)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2GetReal", status)
         return self._out
 
     def read_flags(self):
         """The Boolean outputs as a tuple of bool, in the order of :data:`FLAGS`."""
-        self._call("fmi2GetBoolean", self._vr_flags, len(FLAGS), self._flag_buf)
-        return tuple(bool(v) for v in self._flag_buf)
+        return tuple(bool(v) for v in self.read_flags_array())
+
+    def read_flags_array(self):
+        """The Boolean outputs as an int array of shape (len(FLAGS),) (a view refreshed by each call)."""
+        status = self._get_bool_fn(self._component, self._vr_flags, len(FLAGS), self._flag_buf)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2GetBoolean", status)
+        return self._flags
 
     def outputs(self):
         """All outputs by name (Real and Boolean)."""
@@ -291,10 +316,13 @@ class Plant:
         flags = np.zeros((t.size, len(FLAGS)), dtype=bool)
         out[0] = self.read_outputs()
         flags[0] = self.read_flags()
+        y_, z_, th_ = (a.tolist() for a in arrays)
+        vy, vz, wx = (r.tolist() for r in rates)
+        dts = dt.tolist()
         for i in range(t.size - 1):
-            self.step(dt[i], arrays[0][i], arrays[1][i], arrays[2][i], rates[0][i], rates[1][i], rates[2][i])
+            self.step(dts[i], y_[i], z_[i], th_[i], vy[i], vz[i], wx[i])
             out[i + 1] = self.read_outputs()
-            flags[i + 1] = self.read_flags()
+            flags[i + 1] = self.read_flags_array()
         result = {"time": t}
         result.update({n: out[:, k] for k, n in enumerate(OUTPUTS)})
         result.update({n: flags[:, k] for k, n in enumerate(FLAGS)})
