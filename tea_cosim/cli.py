@@ -6,6 +6,7 @@ Examples
 
     $ tea-cosim fmu build            # fmus/TeaPlucking/*.mo -> fmus/LeafOnBranch.fmu
     $ tea-cosim fmu check            # exit 1 when the FMU is missing, invalid or stale
+    $ tea-cosim study --fast 1       # every notebook, executed into results/
 """
 
 import argparse
@@ -33,6 +34,12 @@ def _fmu_check(args):
           f"(sha256 {stamp['modelica_sha256'][:12]}, built {stamp['built']})")
 
 
+def _study(args):
+    from .study import run_study
+
+    run_study(out_dir=args.out, fast=bool(args.fast))
+
+
 def build_parser():
     """The argument parser of ``tea-cosim`` (exposed for the documentation test)."""
     parser = argparse.ArgumentParser(
@@ -53,6 +60,11 @@ def build_parser():
     c.add_argument("--fmu", default=None, help="FMU to check (default fmus/LeafOnBranch.fmu)")
     c.add_argument("--source", default=None, help="Modelica package folder (default fmus/TeaPlucking)")
     c.set_defaults(func=_fmu_check)
+    s = sub.add_parser("study", help="execute every notebook with papermill into results/",
+                       epilog="example: tea-cosim study --fast 1")
+    s.add_argument("--fast", type=int, choices=(0, 1), default=0, help="small parameters for a quick run")
+    s.add_argument("--out", default=None, help="output folder (default results/)")
+    s.set_defaults(func=_study)
     return parser
 
 

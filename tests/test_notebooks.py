@@ -1,0 +1,39 @@
+"""Every study notebook runs under papermill with small parameters, and none is stored with outputs."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+
+#: Small parameters that keep each notebook to a few seconds.
+FAST_PARAMETERS = {
+    "00_plant.ipynb": {"map_points": 4, "rotations": [0.0, 0.8, 1.6], "stiffnesses": [100.0, 800.0]},
+}
+
+
+def notebooks():
+    return sorted(p.name for p in NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
+
+
+def test_every_notebook_has_fast_parameters():
+    assert notebooks(), "no notebooks found"
+    assert set(notebooks()) <= set(FAST_PARAMETERS)
+
+
+@pytest.mark.parametrize("name", notebooks())
+def test_notebook_is_stored_without_outputs(name):
+    nb = json.loads((NOTEBOOKS / name).read_text())
+    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    assert all(not c.get("outputs") and c.get("execution_count") is None for c in code)
+    assert any("parameters" in c.get("metadata", {}).get("tags", []) for c in code), "no parameters cell"
+
+
+@pytest.mark.parametrize("name", notebooks())
+def test_notebook_runs(name, tmp_path):
+    papermill = pytest.importorskip("papermill")
+    papermill.execute_notebook(
+        str(NOTEBOOKS / name), str(tmp_path / name), parameters=FAST_PARAMETERS.get(name, {}),
+        kernel_name="python3", progress_bar=False, cwd=str(NOTEBOOKS),
+    )
