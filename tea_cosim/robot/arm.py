@@ -18,10 +18,12 @@ Timing: the reference, its velocity and the wrench passed to :meth:`Jaco2.step` 
 (held over it); the returned state is at its end.
 
 The period is one CasADi Function (:mod:`.step`) compiled to C and called through ctypes (:mod:`.codegen`):
-about 5 us per 10 ms step including the Python around it, against ~60 us through CasADi's own evaluator
-(``backend="casadi"``, used when no C compiler is available).
+about 8 us per 10 ms step including the Python around it (the C itself takes ~2.5 us), against ~80 us through
+CasADi's own evaluator (``backend="casadi"``, used when no C compiler is available). An arm pickles (for
+parallel workers): it is rebuilt from its parameters and continues where it was.
 """
 
+import functools
 import logging
 import math
 
@@ -73,7 +75,8 @@ class ArmState:
         Hand (grasp point) displacement (y m, z m, theta_x rad) relative to the grasp pose, deflection included:
         what is sent to the plant.
     velocity : numpy.ndarray, shape (3,)
-        Its time derivative (m/s, m/s, rad/s).
+        Its time derivative (m/s, m/s, rad/s): the joint pose's exact rate plus the deflection's change over the
+        last period divided by its length.
     measured_wrench : numpy.ndarray, shape (3,)
         (Fy N, Fz N, Mx N m) as the arm estimates it from its joint torques.
     joint_pose : numpy.ndarray, shape (6,)
@@ -144,7 +147,7 @@ class Jaco2:
         One sample of delay between a command's computation and its action (default True, as designed for).
     backend : {"auto", "compiled", "casadi"}
         ``"compiled"``: generated C through ctypes (needs a C compiler, compiled once and cached on disk);
-        ``"casadi"``: CasADi's evaluator (~60 us a step); ``"auto"``: compiled when a compiler is found.
+        ``"casadi"``: CasADi's evaluator (~80 us a step); ``"auto"``: compiled when a compiler is found.
     random_state : numpy.random.Generator or int, optional
         If given, :meth:`reset` is called with it.
 
@@ -190,14 +193,13 @@ class Jaco2:
         self.command_delay = bool(command_delay)
         self.design_report = None
         if gains is None:
-            gains, self.design_report = design_tracking_controller(
-                self.servo.time_constant, self.dt_control, delay_steps=int(self.command_delay)
-            )
+            gains, report = _default_design(self.servo.time_constant, self.dt_control, int(self.command_delay))
+            self.design_report = dict(report)
         elif not isinstance(gains, TrackingGains):
             raise InputError(f"Parameter `gains`: expected a TrackingGains, got {type(gains).__name__}")
         self.gains = gains
         self.step_function = build_step_function(self.dt_control, int(self.servo.substeps), GRASP_OFFSET_M)
-        self.parameters = step_parameters(
+        self._parameters = step_parameters(
             self.grasp_pose.position,
             self.grasp_pose.rotation,
             gains,
@@ -212,12 +214,7 @@ class Jaco2:
         self._inputs = np.zeros(layout_size(INPUT_LAYOUT))
         self._u9 = self._inputs[:9]
         self._flip = 0
-        if self.backend == "compiled":
-            a, b = self._buffers
-            self._bindings = tuple(
-                self._compiled.bind([src[:_NS], self._inputs, self.parameters], [dst[:_NS], dst[_NS:]])
-                for src, dst in ((a, b), (b, a))
-            )
+        self._bind()
         self._rng = None
         self._state = None
         self._time = 0.0
@@ -225,6 +222,29 @@ class Jaco2:
             self.reset(random_state)
 
     # --- configuration ------------------------------------------------------------------------------------
+    def _bind(self):
+        self._bindings = None
+        if self.backend == "compiled":
+            a, b = self._buffers
+            self._bindings = tuple(
+                self._compiled.bind([src[:_NS], self._inputs, self._parameters], [dst[:_NS], dst[_NS:]])
+                for src, dst in ((a, b), (b, a))
+            )
+
+    def __getstate__(self):
+        # ctypes objects do not pickle: drop them and rebuild on unpickling (the library is in the disk cache).
+        state = self.__dict__.copy()
+        for key in ("_compiled", "_bindings", "step_function"):
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._u9 = self._inputs[:9]
+        self.step_function = build_step_function(self.dt_control, int(self.servo.substeps), GRASP_OFFSET_M)
+        self._compiled = CompiledFunction(self.step_function) if self.backend == "compiled" else None
+        self._bind()
+
     def _choose_backend(self, backend):
         if backend not in ("auto", "compiled", "casadi"):
             raise InputError(f"Parameter `backend`: expected 'auto', 'compiled' or 'casadi', got {backend!r}")
@@ -240,6 +260,11 @@ class Jaco2:
                 raise
             _log.info("Compiling the robot step failed, using CasADi's evaluator: %s", exc)
             return "casadi", None
+
+    @property
+    def parameters(self):
+        """Copy of the step Function's parameter vector (see :data:`~.step.PARAMETER_LAYOUT`), shape (29,)."""
+        return self._parameters.copy()
 
     @property
     def time(self):
@@ -267,7 +292,7 @@ class Jaco2:
         """
         rng = as_generator(random_state)
         bias = self.sensing.draw_bias(rng)
-        self.parameters[_P["torque_bias"]] = bias
+        self._parameters[_P["torque_bias"]] = bias
         self._rng = rng
         self._noise = np.zeros((_NOISE_BLOCK, N_JOINTS))
         self._noise_index = _NOISE_BLOCK
@@ -311,7 +336,7 @@ class Jaco2:
         """
         if self._rng is None:
             raise TeaCosimError("Jaco2.step: call reset(random_state) first")
-        n = 1 if dt is None or dt == self.dt_control else self._ticks(dt)
+        n = 1 if dt is None or (type(dt) is float and dt == self.dt_control) else self._ticks(dt)
         u = self._inputs
         self._load(u, 0, reference, "reference")
         self._load(u, 3, reference_velocity, "reference_velocity")
@@ -335,7 +360,7 @@ class Jaco2:
                 self._compiled.call(self._bindings[self._flip])
             else:
                 src, dst = self._buffers[self._flip], self._buffers[1 - self._flip]
-                s_next, y = self.step_function(src[:_NS], u, self.parameters)
+                s_next, y = self.step_function(src[:_NS], u, self._parameters)
                 dst[:_NS] = np.asarray(s_next).ravel()
                 dst[_NS:] = np.asarray(y).ravel()
             self._flip ^= 1
@@ -417,6 +442,12 @@ class Jaco2:
             if arr.shape != (3,):
                 raise InputError(f"Parameter `{name}`: expected shape (3,), got {arr.shape}")
             u[i:i + 3] = arr
+
+
+@functools.lru_cache(maxsize=32)
+def _default_design(time_constant, dt, delay_steps):
+    # Cached: a Monte Carlo study builds many arms with the same servo.
+    return design_tracking_controller(time_constant, dt, delay_steps=delay_steps)
 
 
 def _pose_coordinates(q, grasp):

@@ -26,6 +26,7 @@ __all__ = ["CompiledFunction", "find_c_compiler", "cache_directory", "compile_fu
 
 _CFLAGS = ("-O2", "-fPIC", "-shared")
 _LOADED = {}  # path -> ctypes.CDLL, so a library is opened once per process
+_COMPILED = {}  # id(function) -> (function, path): skips regenerating the C of a Function already compiled
 
 
 def find_c_compiler():
@@ -80,6 +81,9 @@ def compile_function(function, compiler=None):
         If no compiler is found or compilation fails.
     """
     cc = compiler or find_c_compiler()
+    known = _COMPILED.get((id(function), cc))
+    if known is not None and known[0] is function and Path(known[1]).exists():
+        return known[1]
     if cc is None:
         raise SolverError("No C compiler found (set $CC or install gcc) to compile the robot step")
     name = function.name()
@@ -93,6 +97,7 @@ def compile_function(function, compiler=None):
         key = hashlib.sha256(source + repr((Path(cc).name, _CFLAGS, ca.__version__)).encode()).hexdigest()[:16]
         target = cache_directory() / f"{name}-{key}.so"
         if target.exists():
+            _COMPILED[(id(function), cc)] = (function, target)
             return target
         partial = target.with_suffix(f".{os.getpid()}.tmp")
         cmd = [cc, *_CFLAGS, "-o", str(partial), str(Path(tmp, f"{name}.c")), "-lm"]
@@ -104,6 +109,7 @@ def compile_function(function, compiler=None):
             partial.unlink(missing_ok=True)
             raise SolverError(f"Compiling {name} with {cc} failed (exit {proc.returncode}): {proc.stderr[-2000:]}")
         os.replace(partial, target)
+    _COMPILED[(id(function), cc)] = (function, target)
     return target
 
 

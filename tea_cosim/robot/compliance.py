@@ -9,16 +9,22 @@ The wrench is the reaction *on the hand*, so the hand yields in its direction (a
 Fz < 0, leaves the fingertips a little below where the joints put them). The deflection is quasi-static (the
 finger pads' own dynamics are far faster than the 10 ms step).
 
-Stiffness values are assumptions of the study (no public data for the Jaco2's 3-finger hand):
+Stiffness values are assumptions of the study (no public data for the Jaco2's 3-finger hand); what yields is the
+hand's structure between the last joint and the fingertips, the plant's ``Grip`` taking the contact itself as rigid
+across the leaf:
 
-- translational 5000 N/m (:data:`HAND_TRANSLATIONAL_STIFFNESS_N_M`): the underactuated fingers are driven through
-  non-backdrivable worm gears, so the grasp yields mostly in the 1-2 mm silicone pads; a pad of ~1 cm^2 and a few
-  MPa of effective modulus over 1-2 mm gives 10^3..10^4 N/m. 1 N then moves the fingertips by 0.2 mm;
-- rotational 20 N m/rad (:data:`HAND_ROTATIONAL_STIFFNESS_NM_RAD`): the same pads seen from the grasp centre at a
-  lever of about 6 cm, k_t r^2 = 5000 * 0.063^2 ~ 20 N m/rad.
+- translational 5000 N/m (:data:`HAND_TRANSLATIONAL_STIFFNESS_N_M`): the fingers are driven through
+  non-backdrivable worm gears, so a sideways load bends the three plastic finger links (in parallel) and squeezes
+  their pads. A petiole pressed over ~1 cm of a soft pad (E ~ 0.5 MPa, 1.5 mm thick, ~2e-5 m^2 of contact) gives
+  E A / t ~ 7e3 N/m, the finger links in series bring it down: a few 10^3 N/m. 1 N moves the fingertips 0.2 mm;
+- rotational 20 N m/rad (:data:`HAND_ROTATIONAL_STIFFNESS_NM_RAD`): at the default grasp theta_x turns the hand about
+  its own axis, which the same finger stiffness resists at the radius r of the finger bases around the palm
+  (3.5 to 6 cm): k_t r^2 ~ 5000 * (0.035..0.063)^2 ~ 6..20 N m/rad. The upper end is taken (a firm grasp); a
+  petiole's bending moment of 0.01-0.1 N m then turns the hand by 0.5-5 mrad.
 
 With tea-leaf stiffnesses of tens to hundreds of N/m, the hand is 10 to 100 times stiffer than the leaf, so the
-explicit coupling in the co-simulation loop (the deflection uses the wrench of the previous step) is stable.
+explicit coupling in the co-simulation loop (the deflection uses the wrench of the previous step) is stable: its
+per-step gain is k_leaf / k_hand, which must stay below 1.
 """
 
 from dataclasses import dataclass

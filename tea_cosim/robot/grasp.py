@@ -1,13 +1,13 @@
 """The grasp pose: where the hand holds the petiole, the origin of the plant's displacements.
 
 Default for the study (:data:`DEFAULT_GRASP_POSITION_M`, :data:`DEFAULT_GRASP_ROTATION`): a tea leaf in front of
-the robot, 40 cm high (12 cm below the shoulder), at (0.30, -0.35, 0.40) m in the base frame (-y is the side
+the robot, 40 cm high (12 cm above the shoulder joint), at (0.30, -0.35, 0.40) m in the base frame (-y is the side
 the arm faces at home), 46 cm from the base axis; the hand approaches the petiole from the side along the world
 +X axis (hand z = world X), with its x axis along world Y and its y axis up (world Z), close to the orientation of
 Kinova's home pose. In this pose joints 2, 3 and 6 have horizontal axes along world X, so the plucking motion
 (y, z and theta_x about world X) is carried by them alone, far from singularities and joint limits: along
 y in [-4, 4] cm, z in [-1, 7] cm, theta_x in [-0.3, 1.5] rad, the Jacobian's smallest singular value stays above
-0.17 and joints 2 and 3 within 193..211 deg and 64..86 deg (limits 47..313 and 19..341 deg).
+0.16 and joints 2 and 3 within 193..211 deg and 64..86 deg (limits 47..313 and 19..341 deg).
 Its joint solution (IPOPT, seeded at home, residual < 1e-10 m) is :data:`DEFAULT_GRASP_Q`.
 """
 

@@ -14,9 +14,10 @@ cut-off ``cutoff_hz``. The bias stands for the sensors' calibration offsets and 
 noise for the sensors' electrical noise and quantisation.
 
 Noise levels are assumptions (Kinova publishes no torque-sensor accuracy): 0.05 N m noise and 0.1 N m bias (1 sigma)
-per joint, a 10 Hz filter. At the default grasp this gives about 0.1-0.3 N of force noise before the filter, the
-order of the known poor force resolution of the Jaco2, and comparable to the leaf forces' changes; this is why
-the stiffness measurement averages forces over about 1 s.
+per joint, a 10 Hz filter. At the default grasp this gives a noise of about 0.2 N on Fy and Fz and 0.05 N m on Mx
+per tick before the filter (0.1 N and 0.03 N m after it), the order of the Jaco2's known coarse force resolution
+and comparable to the leaf forces' changes: this is why the stiffness measurement averages forces over about 1 s.
+A bias of 0.1 N m per joint shifts the estimate by a few tenths of a newton, constant over a trial.
 
 Random draws come from an explicit :class:`numpy.random.Generator`, so a trial is reproducible from its seed.
 """
