@@ -18,8 +18,9 @@ at :data:`HOME_Q` the model puts the end effector at (0.21278, -0.25665, 0.50692
 firmware's (0.21232, -0.25720, 0.50965) m, and its Euler XYZ angles (intrinsic X-Y-Z, Kinova's convention)
 at (1.6527, 1.1164, 0.1206) rad against (1.6377, 1.1132, 0.1341) rad, a rotation of 0.42 deg. Sign or offset
 mistakes give errors of centimetres to metres (flipping the sign of ``e2`` alone gives 1.9 cm, the sign of joint
-1 (+1 instead of -1) 66 cm), so the convention is right; joint angles within 0.28 deg of :data:`HOME_Q` reproduce the firmware pose exactly, so the
-remaining gap is the rounding of the SRDF "Home" angles relative to the firmware's own home, not the model.
+1 (+1 instead of -1) 66 cm), so the convention is right; joint angles within 0.28 deg of :data:`HOME_Q` reproduce
+the firmware pose exactly, so the remaining gap is the rounding of the SRDF "Home" angles relative to the
+firmware's own home, not the model.
 """
 
 import functools
