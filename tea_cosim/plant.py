@@ -19,6 +19,7 @@ import ctypes
 import shutil
 import tempfile
 import weakref
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ import numpy as np
 from .errors import FMICallError, FMUError, InputError
 from .modelica.build import check_fmu, default_fmu_path
 
-__all__ = ["Plant", "INPUTS", "OUTPUTS", "FLAGS", "LEAF_PARAMETERS"]
+__all__ = ["Plant", "SignalMap", "INPUTS", "OUTPUTS", "FLAGS", "LEAF_PARAMETERS"]
 
 #: Real inputs of the plant, in the order :meth:`Plant.step` sets them.
 INPUTS = ("y", "z", "thetaX", "dz")
@@ -48,6 +49,48 @@ LEAF_PARAMETERS = (
 _STATUS_OK_MAX = 1  # fmi2OK, fmi2Warning
 
 
+@dataclass(frozen=True)
+class SignalMap:
+    """Which FMU variables carry the robot's signals: data, so that another FMU can be plugged in.
+
+    Parameters
+    ----------
+    pose : tuple of 3 str
+        Real inputs fed the hand's (y, z, theta_x) displacement from the grasp pose.
+    pose_rate : tuple of 3 (str or None)
+        Real inputs fed the rates of (y, z, theta_x), or None where the FMU takes none.
+    outputs : tuple of str
+        Real outputs read after every step; :meth:`Plant.read_outputs` returns them in this order.
+    wrench : tuple of 3 str
+        The outputs, among ``outputs``, that are the reaction (Fy, Fz, Mx) on the hand.
+    flags : tuple of str
+        Boolean outputs that say how the leaf came off (any of them ends the load path).
+    """
+
+    pose: tuple = ("y", "z", "thetaX")
+    pose_rate: tuple = (None, "dz", None)
+    outputs: tuple = OUTPUTS
+    wrench: tuple = ("Fy", "Fz", "Mx")
+    flags: tuple = FLAGS
+
+    def __post_init__(self):
+        if len(self.pose) != 3 or len(self.pose_rate) != 3 or len(self.wrench) != 3:
+            raise InputError("Parameter `signals`: pose, pose_rate and wrench each need 3 entries")
+        missing = [w for w in self.wrench if w not in self.outputs]
+        if missing:
+            raise InputError(f"Parameter `signals`: wrench outputs {missing} are not among `outputs`")
+
+    @property
+    def inputs(self):
+        """All Real inputs the master sets, in the order :meth:`Plant.step` fills them."""
+        return tuple(self.pose) + tuple(r for r in self.pose_rate if r is not None)
+
+    @property
+    def wrench_index(self):
+        """Positions of the wrench within ``outputs``."""
+        return [self.outputs.index(w) for w in self.wrench]
+
+
 def _cleanup(slave_ref, tmpdir):
     slave = slave_ref()
     if slave is not None:
@@ -65,31 +108,41 @@ class Plant:
     Parameters
     ----------
     fmu_path : path-like, optional
-        The FMU; the project's committed ``fmus/LeafOnBranch.fmu`` by default.
+        The FMU; the project's committed ``fmus/LeafOnBranch.fmu`` by default. Any FMI 2.0 Co-Simulation FMU
+        whose variables match ``signals`` can be used.
     internal_step : float, optional
-        The FMU's internal RK4 step (s); the FMU's default (0.5 ms) when None.
-    check : bool
-        Check that the FMU is present, valid and built from the current Modelica sources (default True).
+        The FMU's internal RK4 step (s), set through its ``internalStepSize`` parameter; the FMU's default
+        (0.5 ms) when None.
+    check : bool, optional
+        Check that the FMU is present, valid and built from the current Modelica sources; by default only
+        for the project's own FMU.
     instance_name : str
         Name the FMU uses in its log messages.
+    signals : SignalMap, optional
+        Names of the FMU variables that carry the robot's signals; the project FMU's by default.
 
     Attributes
     ----------
     fmu_path : pathlib.Path
     model_description : fmpy.model_description.ModelDescription
     parameter_defaults : dict of str to float
-        The FMU's start values of :data:`LEAF_PARAMETERS`.
+        The FMU's start values of its Real parameters (``internalStepSize`` excluded).
     time : float
         Current simulation time (s).
     """
 
-    def __init__(self, fmu_path=None, internal_step=None, check=True, instance_name="plant"):
+    def __init__(self, fmu_path=None, internal_step=None, check=None, instance_name="plant", signals=None):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
 
         self.fmu_path = Path(fmu_path or default_fmu_path())
+        self.signals = SignalMap() if signals is None else signals
+        if not isinstance(self.signals, SignalMap):
+            raise InputError(f"Parameter `signals`: expected a SignalMap, got {type(signals).__name__}")
         if not self.fmu_path.is_file():
             raise FMUError(f"Parameter `fmu_path`: FMU missing: {self.fmu_path} does not exist")
+        if check is None:
+            check = self.fmu_path.resolve() == default_fmu_path().resolve()
         if check:
             check_fmu(self.fmu_path, validate=False)
         try:
@@ -100,10 +153,19 @@ class Plant:
             raise FMUError(f"FMU {self.fmu_path} offers no Co-Simulation interface")
         self.model_description = md
         self._vars = {v.name: v for v in md.modelVariables}
-        for name in INPUTS + OUTPUTS + FLAGS + LEAF_PARAMETERS:
-            if name not in self._vars:
-                raise FMUError(f"FMU {self.fmu_path} has no variable {name!r}")
-        self.parameter_defaults = {n: float(self._vars[n].start) for n in LEAF_PARAMETERS}
+        sig = self.signals
+        expected = [(n, "input") for n in sig.inputs] + [(n, "output") for n in sig.outputs + sig.flags]
+        for name, causality in expected:
+            var = self._vars.get(name)
+            if var is None or var.causality != causality:
+                raise FMUError(f"FMU {self.fmu_path.name} has no {causality} named {name!r} "
+                               f"(SignalMap names it); its {causality}s are "
+                               + ", ".join(v.name for v in md.modelVariables if v.causality == causality))
+        self.parameter_defaults = {
+            v.name: float(v.start) for v in md.modelVariables
+            if v.causality == "parameter" and v.type == "Real" and v.name != "internalStepSize"
+        }
+        self._interpolates = bool(md.coSimulation.canInterpolateInputs)
         self._tmpdir = tempfile.mkdtemp(prefix="tea_plant_")
         try:
             extract(str(self.fmu_path), self._tmpdir)
@@ -134,16 +196,20 @@ class Plant:
         self._fn = self._slave._functions
         self._component = self._slave.component
         vr = lambda names: (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])  # noqa: E731
-        self._vr_inputs = vr(INPUTS)
-        self._vr_outputs = vr(OUTPUTS)
-        self._vr_flags = vr(FLAGS)
-        self._vr_derivs = vr(INPUTS[:3])
+        self._vr_inputs = vr(sig.inputs)
+        self._n_inputs = len(sig.inputs)
+        self._rate_slots = [i for i, r in enumerate(sig.pose_rate) if r is not None]
+        self._vr_outputs = vr(sig.outputs)
+        self._n_outputs = len(sig.outputs)
+        self._vr_flags = vr(sig.flags)
+        self._n_flags = len(sig.flags)
+        self._vr_derivs = vr(sig.pose)
         self._order = (ctypes.c_int * 3)(1, 1, 1)
-        self._in_buf = (ctypes.c_double * len(INPUTS))()
+        self._in_buf = (ctypes.c_double * self._n_inputs)()
         self._der_buf = (ctypes.c_double * 3)()
-        self._out = np.zeros(len(OUTPUTS))
+        self._out = np.zeros(self._n_outputs)
         self._out_ptr = self._out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        self._flag_buf = (ctypes.c_int * len(FLAGS))()
+        self._flag_buf = (ctypes.c_int * self._n_flags)()
         self._flags = np.frombuffer(self._flag_buf, dtype=np.intc)
         # the hot path calls these ctypes functions directly (argtypes set by fmpy)
         self._set_real_fn = self._fn["fmi2SetReal"]
@@ -180,7 +246,7 @@ class Plant:
         Parameters
         ----------
         **parameters : float
-            Any of :data:`LEAF_PARAMETERS`, by name.
+            Any of the FMU's Real parameters (for the project FMU, :data:`LEAF_PARAMETERS`), by name.
 
         Raises
         ------
@@ -194,7 +260,7 @@ class Plant:
             if name not in self.parameter_defaults:
                 raise InputError(
                     f"Parameter `{name}`: not a parameter of {self.fmu_path.name}; expected one of "
-                    + ", ".join(LEAF_PARAMETERS)
+                    + ", ".join(self.parameter_defaults)
                 )
             try:
                 v = float(value)
@@ -246,44 +312,48 @@ class Plant:
         if not self._initialized:
             raise FMUError("Plant.step called before Plant.reset")
         buf = self._in_buf
-        buf[0], buf[1], buf[2], buf[3] = y, z, theta_x, vz
-        der = self._der_buf
-        der[0], der[1], der[2] = vy, vz, wx
+        buf[0], buf[1], buf[2] = y, z, theta_x
+        rates = (vy, vz, wx)
+        for k, slot in enumerate(self._rate_slots):
+            buf[3 + k] = rates[slot]
         c = self._component
-        status = self._set_real_fn(c, self._vr_inputs, 4, buf)
+        status = self._set_real_fn(c, self._vr_inputs, self._n_inputs, buf)
         if status > _STATUS_OK_MAX:
             self._raise("fmi2SetReal", status)
-        status = self._set_der_fn(c, self._vr_derivs, 3, self._order, der)
-        if status > _STATUS_OK_MAX:
-            self._raise("fmi2SetRealInputDerivatives", status)
+        if self._interpolates:
+            der = self._der_buf
+            der[0], der[1], der[2] = vy, vz, wx
+            status = self._set_der_fn(c, self._vr_derivs, 3, self._order, der)
+            if status > _STATUS_OK_MAX:
+                self._raise("fmi2SetRealInputDerivatives", status)
         status = self._do_step_fn(c, self.time, dt, 1)
         if status > _STATUS_OK_MAX:
             self._raise("fmi2DoStep", status)
         self.time += dt
 
     def read_outputs(self):
-        """The Real outputs as an array of shape (len(OUTPUTS),), in the order of :data:`OUTPUTS` (a view
-        refreshed by each call: copy it to keep it)."""
-        status = self._get_real_fn(self._component, self._vr_outputs, len(OUTPUTS), self._out_ptr)
+        """The Real outputs as an array of shape (len(signals.outputs),), in that order (a view refreshed by
+        each call: copy it to keep it)."""
+        status = self._get_real_fn(self._component, self._vr_outputs, self._n_outputs, self._out_ptr)
         if status > _STATUS_OK_MAX:
             self._raise("fmi2GetReal", status)
         return self._out
 
     def read_flags(self):
-        """The Boolean outputs as a tuple of bool, in the order of :data:`FLAGS`."""
+        """The Boolean outputs as a tuple of bool, in the order of ``signals.flags``."""
         return tuple(bool(v) for v in self.read_flags_array())
 
     def read_flags_array(self):
-        """The Boolean outputs as an int array of shape (len(FLAGS),) (a view refreshed by each call)."""
-        status = self._get_bool_fn(self._component, self._vr_flags, len(FLAGS), self._flag_buf)
+        """The Boolean outputs as an int array of shape (len(signals.flags),) (a view refreshed by each call)."""
+        status = self._get_bool_fn(self._component, self._vr_flags, self._n_flags, self._flag_buf)
         if status > _STATUS_OK_MAX:
             self._raise("fmi2GetBoolean", status)
         return self._flags
 
     def outputs(self):
         """All outputs by name (Real and Boolean)."""
-        out = dict(zip(OUTPUTS, self.read_outputs().tolist()))
-        out.update(zip(FLAGS, self.read_flags()))
+        out = dict(zip(self.signals.outputs, self.read_outputs().tolist()))
+        out.update(zip(self.signals.flags, self.read_flags()))
         return out
 
     def run(self, time, y, z, theta_x, **parameters):
@@ -301,7 +371,7 @@ class Plant:
         Returns
         -------
         dict of str to numpy.ndarray
-            ``time`` and every name of :data:`OUTPUTS` and :data:`FLAGS`, each of shape (n,).
+            ``time`` and every name of ``signals.outputs`` and ``signals.flags``, each of shape (n,).
         """
         from ._validation import as_finite_array
 
@@ -312,8 +382,8 @@ class Plant:
         self.reset(**parameters)
         dt = np.diff(t)
         rates = [np.diff(a) / dt for a in arrays]
-        out = np.empty((t.size, len(OUTPUTS)))
-        flags = np.zeros((t.size, len(FLAGS)), dtype=bool)
+        out = np.empty((t.size, self._n_outputs))
+        flags = np.zeros((t.size, self._n_flags), dtype=bool)
         out[0] = self.read_outputs()
         flags[0] = self.read_flags()
         y_, z_, th_ = (a.tolist() for a in arrays)
@@ -324,8 +394,8 @@ class Plant:
             out[i + 1] = self.read_outputs()
             flags[i + 1] = self.read_flags_array()
         result = {"time": t}
-        result.update({n: out[:, k] for k, n in enumerate(OUTPUTS)})
-        result.update({n: flags[:, k] for k, n in enumerate(FLAGS)})
+        result.update({n: out[:, k] for k, n in enumerate(self.signals.outputs)})
+        result.update({n: flags[:, k] for k, n in enumerate(self.signals.flags)})
         return result
 
     def close(self):

@@ -235,3 +235,20 @@ def test_plants_clean_up_their_extracted_files():
     del p2
     gc.collect()
     assert set(os.listdir(tempfile.gettempdir())) - tmp_before == set()
+
+
+def test_signal_map_with_an_unknown_variable_is_refused():
+    from tea_cosim.plant import SignalMap
+
+    with pytest.raises(FMUError, match="has no output named 'Fw'"):
+        Plant(signals=SignalMap(outputs=("Fy", "Fz", "Mx", "Fw")))
+    with pytest.raises(FMUError, match="has no input named 'lift'"):
+        Plant(signals=SignalMap(pose=("y", "lift", "thetaX")))
+    with pytest.raises(InputError, match="wrench outputs \\['Mx'\\] are not among"):
+        SignalMap(outputs=("Fy", "Fz"))
+
+
+def test_leaf_parameters_are_the_fmu_parameters(plant):
+    from tea_cosim.plant import LEAF_PARAMETERS
+
+    assert set(plant.parameter_defaults) == set(LEAF_PARAMETERS)
