@@ -398,6 +398,13 @@ class Plant:
         result.update({n: flags[:, k] for k, n in enumerate(self.signals.flags)})
         return result
 
+    def model_description_unit(self, name):
+        """Unit of an FMU variable as its model description declares it (``"1"`` when it has none)."""
+        var = self._vars.get(name)
+        if var is None:
+            raise InputError(f"Parameter `name`: {self.fmu_path.name} has no variable {name!r}")
+        return var.unit or var.declaredType.unit if var.declaredType is not None else (var.unit or "1")
+
     def close(self):
         """Free the FMU instance and delete its extracted files (also done when the object is collected)."""
         self._finalizer()
