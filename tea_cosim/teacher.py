@@ -1,0 +1,271 @@
+"""A simulated human teacher, recording plucking demonstrations through the co-simulation.
+
+The paper's teachers moved the Jaco2 by hand, in gravity-compensation mode, and the arm logged its pose at
+10 Hz. Here a teacher is a model of such a person, every trait a named field of :class:`TeacherModel`:
+
+* it **turns** the hand about X at a steady rate after a smooth onset, slower on stiffer branches
+  (``rotation_rate`` at ``k_ref``, scaled by ``(k / k_ref) ** rotation_rate_exponent``);
+* it **pulls** so that the pull it feels grows at a comfortable rate (``pull_force_rate`` N/s), which on a
+  branch it perceives as ``k`` means lifting at ``pull_force_rate / k``;
+* it **moves sideways** with the rotation so as not to drag the leaf across the fingers: ``y = -g L theta / 2``
+  with ``L`` the free petiole length as the person judges it (``length_perception`` error) and a personal
+  coordination gain ``g`` near 1 (for ``y = -L theta / 2`` the petiole bends without shear at the grip);
+* it **stops** when the leaf comes off; a demonstration in which the blade tore or the leaf slid out is
+  discarded, as an operator selecting taught data would, and the leaf replaced.
+
+Person-to-person variability draws each teacher's rates and coordination once (``person_scatter``);
+trial-to-trial variability scatters them again for every demonstration (``trial_scatter``) and adds a slow
+wobble. The robot measures the branch stiffness (``measure``) before each demonstration, and that measured k is
+what the demonstration records.
+
+All of this is an assumption of the study: the paper's teachers and leaves are not public.
+"""
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .cosim import CoSimulation, StopCondition, TrajectoryReference
+from .demos import SAMPLE_RATE_HZ, Demonstration
+from .errors import InputError, TeaCosimError
+from .outcome import Outcome
+from .population import LeafPopulation, _as_generator, static_stiffness
+
+__all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "teach_default_set"]
+
+
+@dataclass(frozen=True)
+class TeacherModel:
+    """How the simulated teachers move (all rates at the reference stiffness ``k_ref``).
+
+    Parameters
+    ----------
+    rotation_rate : float
+        Steady turning rate (rad/s) on a branch of stiffness ``k_ref``.
+    rotation_rate_exponent : float
+        ``rate ~ (k / k_ref) ** exponent``; negative: slower on stiffer branches.
+    pull_force_rate : float
+        Rate at which the felt pull grows (N/s).
+    pull_force_rate_exponent : float
+        Its scaling with ``k / k_ref``.
+    k_ref : float
+        Reference stiffness (N/m).
+    onset_time : tuple of float
+        Uniform range of the time constant of the smooth start (s).
+    stiffness_perception : float
+        Log-normal error of the teacher's feel for k.
+    length_perception : float
+        Log-normal error of the teacher's judgement of the petiole length.
+    person_scatter, trial_scatter : float
+        Log-normal scatter of each person's rates, and of each trial's about the person's.
+    coordination_scatter : float
+        Standard deviation of a person's coordination gain about 1.
+    wobble : float
+        Relative amplitude of the slow wobble of the rates within a demonstration.
+    n_people : int
+        Number of teachers demonstrating in turn.
+    max_time : float
+        A demonstration still attached after this long is abandoned (s).
+    """
+
+    rotation_rate: float = 0.5
+    rotation_rate_exponent: float = -0.2
+    pull_force_rate: float = 1.0
+    pull_force_rate_exponent: float = -0.05
+    k_ref: float = 50.0
+    onset_time: tuple = (0.2, 0.5)
+    stiffness_perception: float = 0.1
+    length_perception: float = 0.06
+    person_scatter: float = 0.12
+    trial_scatter: float = 0.08
+    coordination_scatter: float = 0.04
+    wobble: float = 0.05
+    n_people: int = 3
+    max_time: float = 15.0
+
+    def __post_init__(self):
+        for name in ("rotation_rate", "pull_force_rate", "k_ref", "max_time"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise InputError(f"Parameter `{name}`: must be finite and > 0, got {v!r}")
+        if not isinstance(self.n_people, int) or self.n_people < 1:
+            raise InputError(f"Parameter `n_people`: expected a whole number >= 1, got {self.n_people!r}")
+
+
+@dataclass(frozen=True)
+class Person:
+    """One teacher's own multipliers and coordination gain."""
+
+    name: str
+    rotation_gain: float
+    pull_gain: float
+    coordination: float
+
+
+@dataclass
+class DemonstrationSet:
+    """Demonstrations for learning (low and high stiffness) and held out at intermediate stiffness."""
+
+    low: list
+    high: list
+    heldout: list
+    k_ranges: dict = field(default_factory=dict)
+    discarded: dict = field(default_factory=dict)
+
+    @property
+    def learning(self):
+        return list(self.low) + list(self.high)
+
+
+def _measure_default(cosim, leaf, rng):
+    from .stiffness import measure_stiffness
+
+    return measure_stiffness(cosim, leaf=leaf, random_state=rng).stiffness
+
+
+class SimulatedTeacher:
+    """Teachers demonstrating plucking on leaves of a population, through the co-simulation.
+
+    Parameters
+    ----------
+    model : TeacherModel, optional
+    population : LeafPopulation, optional
+    measure : callable, optional
+        ``measure(cosim, leaf_parameters, rng) -> k`` (N/m), the stiffness recorded with each demonstration;
+        by default the robot's measurement procedure (:func:`tea_cosim.stiffness.measure_stiffness`).
+    random_state : numpy.random.Generator or int, optional
+        Draws the teachers' personal traits.
+    """
+
+    def __init__(self, model=None, population=None, measure=None, random_state=None):
+        self.model = TeacherModel() if model is None else model
+        self.population = LeafPopulation() if population is None else population
+        self.measure = _measure_default if measure is None else measure
+        rng = _as_generator(random_state)
+        m = self.model
+        self.people = [
+            Person(
+                name=f"teacher{i + 1}",
+                rotation_gain=float(np.exp(m.person_scatter * rng.standard_normal())),
+                pull_gain=float(np.exp(m.person_scatter * rng.standard_normal())),
+                coordination=float(1.0 + m.coordination_scatter * rng.standard_normal()),
+            )
+            for i in range(m.n_people)
+        ]
+
+    def intended_motion(self, leaf, person, rng, dt=0.01):
+        """The hand motion the person means to make on this leaf, up to ``model.max_time``.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            Times (n,) and positions (n, 3) of (y, z, theta_x).
+        """
+        m = self.model
+        k_felt = leaf["branchStiffness"] * np.exp(m.stiffness_perception * rng.standard_normal())
+        ratio = k_felt / m.k_ref
+        rot = m.rotation_rate * ratio ** m.rotation_rate_exponent * person.rotation_gain
+        pull = m.pull_force_rate * ratio ** m.pull_force_rate_exponent * person.pull_gain
+        rot *= np.exp(m.trial_scatter * rng.standard_normal())
+        pull *= np.exp(m.trial_scatter * rng.standard_normal())
+        length = leaf["petioleLength"] * np.exp(m.length_perception * rng.standard_normal())
+        onset = rng.uniform(*m.onset_time)
+        t = np.arange(0.0, m.max_time + dt / 2, dt)
+        # steady rates after a smooth start: the integral of (1 - exp(-t / onset))
+        ramp = t - onset * (1.0 - np.exp(-t / onset))
+        phase = rng.uniform(0, 2 * np.pi, size=2)
+        wobble = 1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[0])
+        theta = rot * ramp * wobble
+        z = pull / k_felt * ramp * (1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[1]))
+        y = -person.coordination * 0.5 * length * theta
+        return t, np.column_stack([y, z, theta])
+
+    def demonstrate(self, cosim, leaf, person, random_state=None):
+        """One demonstration on one leaf, or None when the leaf did not come off cleanly.
+
+        Returns
+        -------
+        (Demonstration or None, TrialRecord)
+        """
+        rng = _as_generator(random_state)
+        k_measured = float(self.measure(cosim, leaf, rng))
+        t, pos = self.intended_motion(leaf, person, rng)
+        record = cosim.run(TrajectoryReference(t, pos), leaf=leaf, random_state=rng,
+                           stop=StopCondition(after_event=0.0, hold=0.0))
+        if record.outcome != Outcome.SUCCESS:
+            return None, record
+        d = record.data
+        t_off = float(d["time"][np.argmax(d["detached"])])
+        # the arm logs at 10 Hz: every sample up to the first one at or after the leaf came off
+        n = int(np.ceil(t_off * SAMPLE_RATE_HZ - 1e-9)) + 1
+        grid = np.arange(n) / SAMPLE_RATE_HZ
+        pose = np.column_stack([np.interp(grid, d["time"], d[f"pose_{c}"]) for c in ("y", "z", "theta_x")])
+        meta = {
+            "teacher": person.name,
+            "true_stiffness_N_per_m": round(static_stiffness(leaf, cosim.plant.parameter_defaults), 3),
+            "detach_time_s": round(t_off, 3),
+            "simulated": "yes",
+        }
+        return Demonstration.from_positions(pose, stiffness=k_measured, metadata=meta), record
+
+    def teach(self, cosim, n, k_low, k_high, random_state=None, max_attempts_per_demo=10):
+        """``n`` clean demonstrations on leaves with branch stiffness in ``[k_low, k_high]``.
+
+        The people take turns. Returns ``(demonstrations, n_discarded)``.
+        """
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
+        rng = _as_generator(random_state)
+        demos, discarded = [], 0
+        for i in range(int(n)):
+            person = self.people[i % len(self.people)]
+            for _ in range(max_attempts_per_demo):
+                leaf = self.population.draw_in_range(1, k_low, k_high, rng)[0].parameters
+                demo, _ = self.demonstrate(cosim, leaf, person, rng)
+                if demo is not None:
+                    demos.append(demo)
+                    break
+                discarded += 1
+            else:
+                raise TeaCosimError(
+                    f"teacher {person.name} failed {max_attempts_per_demo} times in a row on k in "
+                    f"[{k_low}, {k_high}] N/m: the teacher model does not suit this population"
+                )
+        return demos, discarded
+
+    def to_dict(self):
+        """The teachers' settings and traits (for the record of a run)."""
+        return {"model": asdict(self.model), "people": [asdict(p) for p in self.people]}
+
+
+#: Stiffness bands of the default set (N/m): the operator's split into soft and stiff, and the middle held out.
+DEFAULT_K_RANGES = {"low": (30.0, 110.0), "heldout": (110.0, 350.0), "high": (350.0, 1000.0)}
+
+
+def teach_default_set(cosim=None, random_state=0, n_low=9, n_high=14, n_heldout=10, teacher=None,
+                      k_ranges=None):
+    """The study's default demonstrations: the paper's 9 soft and 14 stiff, plus held-out intermediate ones.
+
+    Parameters
+    ----------
+    cosim : CoSimulation, optional
+    random_state : int or numpy.random.Generator
+        One seed for the teachers, the leaves and the sensors.
+    n_low, n_high, n_heldout : int
+    teacher : SimulatedTeacher, optional
+    k_ranges : dict, optional
+        ``{"low": (a, b), "high": (a, b), "heldout": (a, b)}`` in N/m; :data:`DEFAULT_K_RANGES` by default.
+
+    Returns
+    -------
+    DemonstrationSet
+    """
+    rng = _as_generator(random_state)
+    cosim = CoSimulation() if cosim is None else cosim
+    teacher = SimulatedTeacher(random_state=rng) if teacher is None else teacher
+    ranges = dict(DEFAULT_K_RANGES if k_ranges is None else k_ranges)
+    out, discarded = {}, {}
+    for group, n in (("low", n_low), ("high", n_high), ("heldout", n_heldout)):
+        out[group], discarded[group] = teacher.teach(cosim, n, *ranges[group], random_state=rng)
+    return DemonstrationSet(low=out["low"], high=out["high"], heldout=out["heldout"], k_ranges=ranges,
+                            discarded=discarded)
