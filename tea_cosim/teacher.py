@@ -10,8 +10,9 @@ The paper's teachers moved the Jaco2 by hand, in gravity-compensation mode, and 
 * it **moves sideways** with the rotation so as not to drag the leaf across the fingers: ``y = -g L theta / 2``
   with ``L`` the free petiole length as the person judges it (``length_perception`` error) and a personal
   coordination gain ``g`` near 1 (for ``y = -L theta / 2`` the petiole bends without shear at the grip);
-* it **stops** when the leaf comes off; a demonstration in which the blade tore or the leaf slid out is
-  discarded, as an operator selecting taught data would, and the leaf replaced.
+* it **stops** a reaction time after the leaf comes off (``reaction_time``: a person notices the snap and
+  then stops, so the taught motion runs slightly past the break); a demonstration in which the blade tore or
+  the leaf slid out is discarded, as an operator selecting taught data would, and the leaf replaced.
 
 Person-to-person variability draws each teacher's rates and coordination once (``person_scatter``);
 trial-to-trial variability scatters them again for every demonstration (``trial_scatter``) and adds a slow
@@ -64,6 +65,8 @@ class TeacherModel:
         Relative amplitude of the slow wobble of the rates within a demonstration.
     n_people : int
         Number of teachers demonstrating in turn.
+    reaction_time : float
+        How long the person goes on moving after the leaf comes off (s).
     max_time : float
         A demonstration still attached after this long is abandoned (s).
     """
@@ -81,9 +84,12 @@ class TeacherModel:
     coordination_scatter: float = 0.04
     wobble: float = 0.05
     n_people: int = 3
+    reaction_time: float = 0.25
     max_time: float = 15.0
 
     def __post_init__(self):
+        if not np.isfinite(self.reaction_time) or self.reaction_time < 0:
+            raise InputError(f"Parameter `reaction_time`: must be finite and >= 0, got {self.reaction_time!r}")
         for name in ("rotation_rate", "pull_force_rate", "k_ref", "max_time"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
@@ -191,13 +197,15 @@ class SimulatedTeacher:
         k_measured = float(self.measure(cosim, leaf, rng))
         t, pos = self.intended_motion(leaf, person, rng)
         record = cosim.run(TrajectoryReference(t, pos), leaf=leaf, random_state=rng,
-                           stop=StopCondition(after_event=0.0, hold=0.0))
+                           stop=StopCondition(on_flags=("detached", "torn", "pulledOut"),
+                                              after_event=self.model.reaction_time, hold=0.0))
         if record.outcome != Outcome.SUCCESS:
             return None, record
         d = record.data
         t_off = float(d["time"][np.argmax(d["detached"])])
-        # the arm logs at 10 Hz: every sample up to the first one at or after the leaf came off
-        n = int(np.ceil(t_off * SAMPLE_RATE_HZ - 1e-9)) + 1
+        # the arm logs at 10 Hz until the person stops, a reaction time after the leaf came off
+        t_stop = min(t_off + self.model.reaction_time, float(d["time"][-1]))
+        n = int(np.floor(t_stop * SAMPLE_RATE_HZ + 1e-9)) + 1
         grid = np.arange(n) / SAMPLE_RATE_HZ
         pose = np.column_stack([np.interp(grid, d["time"], d[f"pose_{c}"]) for c in ("y", "z", "theta_x")])
         meta = {
