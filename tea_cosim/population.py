@@ -73,7 +73,7 @@ _PROPERTY_RANGES = {
     "petioleBendingStiffness": (2.0e-5, 3.5e-5, 0.10),  # N m^2: E about 0.1 GPa, d 1.4 to 1.7 mm
     "petioleFractureTime": (0.15, 0.6, 0.15),       # s: tougher petioles need the load for longer
     "gripFriction": (0.45, 0.75, 0.08),             # larger, thicker blades under the finger pads
-    "bladeTearStrength": (0.05, 0.15, 0.12),        # N: kept below 2 M_u / L (a sideways pull tears first)
+    "bladeTearStrength": (0.04, 0.11, 0.12),        # N: kept below 2 M_u / L (a sideways pull tears first)
     "bladeTearEnergy": (0.05, 0.15, 0.15),          # J
     "branchMass": (0.02, 0.05, 0.10),               # kg: effective moving mass of the branch tip
 }

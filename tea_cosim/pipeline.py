@@ -1,0 +1,74 @@
+"""The study's learning pipeline in one call: demonstrations -> primitives and timing.
+
+Two sources of demonstrations: the simulated teachers (:func:`default_demonstrations`), or a folder of a
+user's own CSV logs in the documented format (:func:`load_demonstrations`). Either way :func:`learn` makes
+the :class:`~tea_cosim.motion.PluckingModel` that the strategies use.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from .demos import load_folder, split_by_stiffness
+from .errors import InputError
+from .motion import PluckingModel
+from .teacher import DemonstrationSet, teach_default_set
+
+__all__ = ["default_demonstrations", "load_demonstrations", "learn", "EXAMPLE_DATA"]
+
+#: A small example data set shipped with the package: simulated demonstrations in the CSV format.
+EXAMPLE_DATA = Path(__file__).resolve().parent / "data" / "example_demonstrations"
+
+
+def default_demonstrations(seed=0, cosim=None, **kwargs):
+    """The simulated teachers' default set (9 soft, 14 stiff, 10 held out); see :func:`teach_default_set`."""
+    return teach_default_set(cosim=cosim, random_state=seed, **kwargs)
+
+
+def load_demonstrations(directory, threshold=None, heldout_fraction=0.0, random_state=None):
+    """Read every ``*.csv`` in ``directory`` and split them by stiffness into low and high groups.
+
+    Parameters
+    ----------
+    directory : path-like
+        A folder of demonstrations in the CSV format of :mod:`tea_cosim.demos`.
+    threshold : float, optional
+        Stiffness separating the groups (N/m); by default the geometric mean of the smallest and largest k,
+        the operator's split of the paper done by rule. Demonstrations with k below go to ``low``.
+    heldout_fraction : float
+        Fraction of demonstrations (taken at random from both groups) kept out of learning, in [0, 0.5).
+
+    Returns
+    -------
+    DemonstrationSet
+    """
+    demos = load_folder(directory)
+    k = np.array([d.stiffness for d in demos])
+    if threshold is None:
+        threshold = float(np.sqrt(k.min() * k.max()))
+    if not 0 <= heldout_fraction < 0.5:
+        raise InputError(f"Parameter `heldout_fraction`: must be in [0, 0.5), got {heldout_fraction!r}")
+    heldout = []
+    if heldout_fraction > 0:
+        rng = np.random.default_rng(random_state)
+        n_out = int(round(heldout_fraction * len(demos)))
+        out = set(rng.choice(len(demos), size=n_out, replace=False).tolist())
+        heldout = [d for i, d in enumerate(demos) if i in out]
+        demos = [d for i, d in enumerate(demos) if i not in out]
+    low, high = split_by_stiffness(demos, threshold)
+    if len(low) < 2 or len(high) < 2:
+        raise InputError(
+            f"Parameter `threshold`: {threshold:.4g} N/m leaves {len(low)} low and {len(high)} high "
+            "demonstrations; each group needs at least 2"
+        )
+    return DemonstrationSet(low=low, high=high, heldout=heldout,
+                            k_ranges={"threshold": (float(threshold), float(threshold))})
+
+
+def learn(demonstrations, **kwargs):
+    """Learn the :class:`~tea_cosim.motion.PluckingModel` from a :class:`~tea_cosim.teacher.DemonstrationSet`."""
+    if not isinstance(demonstrations, DemonstrationSet):
+        raise InputError(
+            f"Parameter `demonstrations`: expected a DemonstrationSet, got {type(demonstrations).__name__}"
+        )
+    return PluckingModel.learn(demonstrations.low, demonstrations.high, **kwargs)
