@@ -38,6 +38,7 @@ __all__ = [
     "get_strategy",
     "generate",
     "final_displacement_rmse",
+    "regularizer_study",
 ]
 
 
@@ -340,10 +341,39 @@ def final_displacement_rmse(model, heldout, strategy, n_bootstrap=1000, random_s
         times.append(m.motion_time)
     errors = np.array(errors)
     rmse = np.sqrt(np.mean(errors**2, axis=0))
-    lo, hi = np.empty(3), np.empty(3)
+    lo, hi = np.full(3, np.nan), np.full(3, np.nan)
     rng = np.random.default_rng(random_state) if not isinstance(random_state, np.random.Generator) else random_state
-    for j in range(3):
+    for j in range(3 if n_bootstrap else 0):
         res = bootstrap((errors[:, j],), lambda e, axis=-1: np.sqrt(np.mean(e**2, axis=axis)),
                         n_resamples=n_bootstrap, confidence_level=0.95, method="percentile", random_state=rng)
         lo[j], hi[j] = res.confidence_interval
     return {"rmse": rmse, "ci_low": lo, "ci_high": hi, "errors": errors, "motion_times": np.array(times)}
+
+
+def regularizer_study(low, high, heldout, values, strategy="probabilistic", n_basis=12, random_state=None):
+    """Table II's RMSE as a function of the ProMPs' covariance regulariser.
+
+    With a few demonstrations per group the learned weight covariances are rank-deficient, and the
+    directions the demonstrations do not span are known only through the regulariser; the probabilistic
+    combination weighs every direction by its precision, so its result depends on that choice, which the
+    paper does not report. The mean combination does not.
+
+    Parameters
+    ----------
+    low, high, heldout : sequence of Demonstration
+    values : sequence of float
+        Relative regularisers (see :meth:`tea_cosim.promp.ProMP.fit`).
+    strategy : str or Strategy
+
+    Returns
+    -------
+    list of dict
+        ``cov_regularizer`` and ``rmse`` (3,) per value.
+    """
+    rows = []
+    for v in values:
+        model = PluckingModel.learn(low, high, n_basis=n_basis, cov_regularizer=float(v), n_bootstrap=0,
+                                    random_state=random_state, contextual=get_strategy(strategy).name == "contextual")
+        res = final_displacement_rmse(model, heldout, strategy, n_bootstrap=None, random_state=random_state)
+        rows.append({"cov_regularizer": float(v), "rmse": res["rmse"]})
+    return rows

@@ -17,6 +17,8 @@ __all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS"]
 #: Parameters that make each notebook quick (``make study FAST=1``).
 FAST_PARAMETERS = {
     "00_plant.ipynb": {"map_points": 5},
+    "02_motion_time_fit.ipynb": {"n_bootstrap": 50},
+    "03_probabilistic_combination.ipynb": {"n_bootstrap": 200, "regularizers": [1e-3, 1e-1, 10.0]},
 }
 
 

@@ -46,6 +46,7 @@ __all__ = [
     "select_best",
     "information_criterion",
     "activations_for",
+    "mean_squared_error",
     "PAPER_LAW",
 ]
 
@@ -480,6 +481,26 @@ def fit_all(k, T, families=None, **kwargs):
     kwargs["random_state"] = _as_generator(kwargs.get("random_state"))
     models = [fit_timing(k, T, name, **kwargs) for name in names]
     return sorted(models, key=lambda m: m.mse)
+
+
+def mean_squared_error(model, k, T):
+    """Mean squared error of a law on data (steps^2), e.g. the paper's law on our demonstrations.
+
+    Parameters
+    ----------
+    model : TimingModel
+    k, T : array_like, shape (n,)
+        Stiffness (N/m) and motion time (steps).
+
+    Returns
+    -------
+    float
+    """
+    k = _check_stiffness(k)
+    T = as_finite_array(T, "T", shape=k.shape)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExtrapolationWarning)
+        return float(np.mean((np.asarray(model.predict(k)) - T) ** 2))
 
 
 def information_criterion(model, criterion="bic"):
