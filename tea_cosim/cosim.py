@@ -289,15 +289,19 @@ class CoSimulation:
         table[0, c_meas:c_flags] = state.measured_wrench
         stop_reason, stop_at = "end of motion", None
         k = 0
+        phase = "Reference.at"  # named in the error message: which part of the loop failed
         try:
             for k in range(n_periods):
                 t = times[k]
                 if sampled is not None:
                     ref, rate = sampled[0][k], sampled[1][k]
                 else:
+                    phase = "Reference.at"
                     ref, rate = reference.at(t, state)
+                phase = "the arm (Jaco2.step)"
+                state = arm.step(ref, rate, wrench, R)  # checks the reference's shape and values first
                 table[k, c_ref:c_ref + 3] = ref
-                state = arm.step(ref, rate, wrench, R)
+                phase = "the plant FMU"
                 pose1 = state.displacement
                 vel = (pose1 - pose0) / R
                 for j in range(m):
@@ -319,11 +323,12 @@ class CoSimulation:
                         if flags[f]:
                             stop_reason, stop_at = self._flag_names[f], times[k + 1] + stop.after_event
                             break
-                elif times[k + 1] >= stop_at - 1e-12:
+                # checked in the flag's own period too, so that after_event = 0 ends on the flag's row
+                if stop_at is not None and times[k + 1] >= stop_at - 1e-12:
                     break
         except (FMICallError, TeaCosimError) as exc:
             record = self._record(table[: k + 1], cols, "error", leaf)
-            raise CoSimulationError(f"co-simulation stopped at t = {times[k]:.4g} s: {exc}", record) from exc
+            raise CoSimulationError(f"co-simulation stopped at t = {times[k]:.4g} s in {phase}: {exc}", record) from exc
         n = k + 2
         if sampled is not None:
             table[n - 1, c_ref:c_ref + 3] = sampled[0][min(n - 1, n_periods)]
