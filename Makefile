@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 FAST   ?= 0
 
-.PHONY: all setup test study fmu fmu-check lock bench lab clean
+.PHONY: all setup browser test study fmu fmu-check lock bench lab clean
 
 all: test
 
@@ -19,7 +19,14 @@ $(STAMP): environment.lock pyproject.toml
 
 setup: $(STAMP)
 
-test: $(STAMP)
+# Debian's Chromium, for the test that opens results/index.html as a person would (installed if missing,
+# when we may: as root with apt-get; otherwise that one test is skipped outside CI)
+browser:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; } || \
+	  echo "chromium is not installed: the page test will be skipped"
+
+test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
 
 study: $(STAMP)

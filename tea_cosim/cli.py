@@ -37,7 +37,7 @@ def _fmu_check(args):
 def _study(args):
     from .study import run_study
 
-    run_study(out_dir=args.out, fast=bool(args.fast))
+    run_study(out_dir=args.out, fast=bool(args.fast), benchmarks=not args.no_benchmarks)
 
 
 def build_parser():
@@ -64,6 +64,7 @@ def build_parser():
                        epilog="example: tea-cosim study --fast 1")
     s.add_argument("--fast", type=int, choices=(0, 1), default=0, help="small parameters for a quick run")
     s.add_argument("--out", default=None, help="output folder (default results/)")
+    s.add_argument("--no-benchmarks", action="store_true", help="skip the benchmarks")
     s.set_defaults(func=_study)
     return parser
 

@@ -1,18 +1,28 @@
-"""Run the whole study: execute every notebook with papermill into ``results/``.
+"""Run the whole study: notebooks, figures, headline numbers, benchmarks and an index page in ``results/``.
 
-Notebooks are executed from ``notebooks/`` in name order. Each executed copy is written to a temporary file in
-``results/`` and moved into place only when the notebook finished, so an interrupted run leaves the previous
-results intact.
+``run_study`` executes every numbered notebook with papermill, renders each to HTML, saves every figure it
+shows as PNG and SVG, collects the numbers each notebook reports (:func:`tea_cosim.notebook.report`) and the
+benchmarks' JSON lines into ``results/summary.json``, writes ``results/index.html`` linking it all, and
+returns a short table of our numbers beside the paper's.
+
+Every file is written to a temporary name in its folder and moved into place when complete, and the summary
+and index are written last, so an interrupted run leaves the previous results intact.
 """
 
+import base64
+import html
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 from .errors import TeaCosimError
+from .notebook import REPORT_MIME
 
-__all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS"]
+__all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS", "BENCHMARKS", "summary_table", "write_atomic"]
 
 #: Parameters that make each notebook quick (``make study FAST=1``).
 FAST_PARAMETERS = {
@@ -21,9 +31,28 @@ FAST_PARAMETERS = {
     "03_probabilistic_combination.ipynb": {"n_bootstrap": 200, "regularizers": [1e-3, 1e-1, 10.0]},
 }
 
+#: Benchmarks the study runs (quick ones; ``benchmarks/bench_experiment.py`` is run by ``make bench``).
+BENCHMARKS = ("bench_plant.py", "bench_cosim.py", "bench_promp.py", "bench_robot.py")
+
 
 def _repo_root():
     return Path(__file__).resolve().parents[1]
+
+
+def write_atomic(path, data):
+    """Write ``data`` (str or bytes) to ``path`` through a temporary file in the same folder."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode("utf-8") if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
 
 
 def notebook_paths(folder=None):
@@ -35,43 +64,179 @@ def notebook_paths(folder=None):
     return paths
 
 
-def run_study(out_dir=None, fast=False, notebooks=None, log=print):
-    """Execute the study's notebooks into ``out_dir``.
+def _execute(path, out_dir, params):
+    import papermill
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".ipynb", dir=out_dir)
+    os.close(fd)
+    try:
+        papermill.execute_notebook(str(path), tmp, parameters=params, kernel_name="python3",
+                                   progress_bar=False, cwd=str(path.parent))
+    except Exception as exc:
+        os.unlink(tmp)
+        raise TeaCosimError(f"notebook {path.name} failed: {exc}") from exc
+    target = out_dir / path.name
+    os.replace(tmp, target)
+    return target
+
+
+def _harvest(executed, fig_dir):
+    """Figures (written as PNG and SVG) and reported numbers of an executed notebook."""
+    import nbformat
+
+    nb = nbformat.read(str(executed), as_version=4)
+    figures, reports = [], {}
+    n = 0
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if REPORT_MIME in data:
+                rep = data[REPORT_MIME]
+                reports[rep["section"]] = rep["numbers"]
+            if "image/png" in data:
+                stem = f"{executed.stem}_fig{n:02d}"
+                png = write_atomic(fig_dir / f"{stem}.png", base64.b64decode(data["image/png"]))
+                svg = None
+                if "image/svg+xml" in data:
+                    text = data["image/svg+xml"]
+                    svg = write_atomic(fig_dir / f"{stem}.svg", "".join(text) if isinstance(text, list) else text)
+                figures.append((png, svg))
+                n += 1
+    return nb, figures, reports
+
+
+def _render_html(nb, target):
+    from nbconvert import HTMLExporter
+
+    body, _ = HTMLExporter(template_name="classic").from_notebook_node(nb)
+    return write_atomic(target, body)
+
+
+def _run_benchmark(script, log):
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise TeaCosimError(f"benchmark {script.name} failed:\n{proc.stderr[-2000:]}")
+    last = proc.stdout.strip().splitlines()[-1]
+    try:
+        result = json.loads(last)
+    except json.JSONDecodeError as exc:
+        raise TeaCosimError(f"benchmark {script.name}: last line is not JSON: {last!r}") from exc
+    log(f"{script.name}: {time.perf_counter() - start:.1f} s")
+    return result
+
+
+def summary_table(summary):
+    """Our headline numbers beside the paper's, as lines of text."""
+    lines = [f"{'quantity':<50}{'ours (simulated)':<30}paper"]
+
+    def row(name, ours, theirs):
+        lines.append(f"{name:<50}{ours:<30}{theirs}")
+
+    law = summary.get("motion_time_law")
+    if law:
+        row("motion time law T(k)", law["chosen_law"], law["paper_law"])
+    t2 = summary.get("table_ii")
+    if t2:
+        for method in ("probabilistic", "non_probabilistic"):
+            r, p = t2["rmse"][method], t2["paper"][method]
+            row(f"Table II {method} (Y m, Z m, thX rad)",
+                f"{r['Y_m']:.4f} {r['Z_m']:.4f} {r['thetaX_rad']:.3f}",
+                f"{p['Y_m']:.4f} {p['Z_m']:.4f} {p['thetaX_rad']:.3f}")
+    st = summary.get("stiffness_measurement")
+    if st:
+        row("stiffness: median |error|", f"{100 * st.get('median_abs_error', float('nan')):.1f} %", "(not reported)")
+    ex = summary.get("experiment")
+    if ex:
+        for s, c in ex.get("counts", {}).items():
+            row(f"experiment {s} (S/P/F of {ex.get('n_trials', '?')})", " / ".join(str(v) for v in c.values()),
+                "(counts not in the text)")
+    for name, b in summary.get("benchmarks", {}).items():
+        key = "real_time_factor" if "real_time_factor" in b else ("ratio" if "ratio" in b else None)
+        if key:
+            row(f"{name}: {key}", f"{b[key]:.3g}", "")
+    return lines
+
+
+def _index_html(summary, entries):
+    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>tea_cosim study</title>",
+             "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}img{max-width:320px;margin:4px;"
+             "border:1px solid #ccc}pre{background:#f4f4f4;padding:8px}</style></head><body>",
+             "<h1>tea_cosim: plucking study results</h1>",
+             "<p>Every number and figure here is <b>simulated</b>: a Modelica leaf model, simulated teachers and a "
+             "simulated leaf population. The paper's numbers are shown beside ours where the text gives them.</p>",
+             "<h2>Headline numbers</h2><pre>" + html.escape("\n".join(summary_table(summary))) + "</pre>",
+             "<p><a href='summary.json'>summary.json</a></p>",
+             "<p id='figure-status'>loading figures...</p>"]
+    for name, page, figures in entries:
+        parts.append(f"<h2>{html.escape(name)}</h2><p><a href='{html.escape(page)}'>notebook (HTML)</a> · "
+                     f"<a href='{html.escape(name)}'>executed notebook</a></p><div>")
+        for png, svg in figures:
+            link = svg if svg else png
+            parts.append(f"<a href='{html.escape(link)}'><img src='{html.escape(png)}' alt='{html.escape(png)}'></a>")
+        parts.append("</div>")
+    # tells the reader (and the page test) whether every figure could be shown
+    parts.append(
+        "<script>window.addEventListener('load', function () {"
+        "var imgs = Array.from(document.images);"
+        "var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;"
+        "document.body.dataset.figuresTotal = imgs.length; document.body.dataset.figuresLoaded = ok;"
+        "document.getElementById('figure-status').textContent = ok + ' of ' + imgs.length + ' figures loaded';"
+        "});</script>"
+    )
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=print):
+    """Execute the study into ``out_dir``.
 
     Parameters
     ----------
     out_dir : path-like, optional
-        Where executed notebooks go (``<repo>/results`` by default).
+        Output folder (``<repo>/results`` by default).
     fast : bool
-        Use :data:`FAST_PARAMETERS`.
+        Run the notebooks with :data:`FAST_PARAMETERS`.
     notebooks : list of path-like, optional
-        A subset to run; all numbered notebooks by default.
+        A subset; all numbered notebooks by default.
+    benchmarks : bool
+        Also run :data:`BENCHMARKS` and record their numbers.
     log : callable
-        Receives one line per notebook.
+        Receives progress lines.
 
     Returns
     -------
-    list of pathlib.Path
-        The executed notebooks.
+    dict
+        The summary (also written to ``summary.json``).
     """
-    import papermill
-
     out_dir = Path(out_dir or _repo_root() / "results")
     out_dir.mkdir(parents=True, exist_ok=True)
-    done = []
+    fig_dir = out_dir / "figures"
+    summary = {"fast": bool(fast), "simulated": True, "notebooks": {}}
+    entries = []
+    start_all = time.perf_counter()
     for path in [Path(p) for p in (notebooks or notebook_paths())]:
         params = FAST_PARAMETERS.get(path.name, {}) if fast else {}
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".ipynb", dir=out_dir)
-        os.close(fd)
         start = time.perf_counter()
-        try:
-            papermill.execute_notebook(str(path), tmp, parameters=params, kernel_name="python3",
-                                       progress_bar=False, cwd=str(path.parent))
-        except Exception as exc:
-            os.unlink(tmp)
-            raise TeaCosimError(f"notebook {path.name} failed: {exc}") from exc
-        target = out_dir / path.name
-        os.replace(tmp, target)
-        done.append(target)
-        log(f"{path.name}: {time.perf_counter() - start:.1f} s -> {target}")
-    return done
+        executed = _execute(path, out_dir, params)
+        nb, figures, reports = _harvest(executed, fig_dir)
+        page = _render_html(nb, out_dir / f"{path.stem}.html")
+        summary.update(reports)
+        rel = [(str(p.relative_to(out_dir)), str(s.relative_to(out_dir)) if s else None) for p, s in figures]
+        summary["notebooks"][path.name] = {"seconds": round(time.perf_counter() - start, 2), "figures": rel,
+                                           "parameters": params}
+        entries.append((path.name, page.name, rel))
+        log(f"{path.name}: {time.perf_counter() - start:.1f} s, {len(figures)} figures")
+    if benchmarks:
+        summary["benchmarks"] = {}
+        for name in BENCHMARKS:
+            script = _repo_root() / "benchmarks" / name
+            if script.exists():
+                summary["benchmarks"][name[:-3]] = _run_benchmark(script, log)
+    summary["seconds"] = round(time.perf_counter() - start_all, 1)
+    write_atomic(out_dir / "summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    write_atomic(out_dir / "index.html", _index_html(summary, entries))
+    for line in summary_table(summary):
+        log(line)
+    log(f"study written to {out_dir} in {summary['seconds']} s")
+    return summary
