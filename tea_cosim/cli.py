@@ -4,13 +4,21 @@ Examples
 --------
 .. code-block:: console
 
-    $ tea-cosim fmu build            # fmus/TeaPlucking/*.mo -> fmus/LeafOnBranch.fmu
-    $ tea-cosim fmu check            # exit 1 when the FMU is missing, invalid or stale
-    $ tea-cosim study --fast 1       # every notebook, executed into results/
+    $ tea-cosim fmu build                 # fmus/TeaPlucking/*.mo -> fmus/LeafOnBranch.fmu
+    $ tea-cosim fmu check                 # exit 1 when the FMU is missing, invalid or stale
+    $ tea-cosim measure-k --k 300         # the robot's stiffness measurement on a branch of k = 300 N/m
+    $ tea-cosim generate --k 320 --strategy probabilistic --out motion.csv
+    $ tea-cosim learn my_logs/ --k 150 --k 600 --out-dir motions/
+    $ tea-cosim experiment --trials 20 --workers 2
+    $ tea-cosim study --fast 1            # every notebook, executed into results/
+
+Exit codes: 0 success; 1 a tea_cosim error (bad input, missing or stale FMU, a failed run), with a one-line
+message on stderr; 2 a usage error (unknown option or missing argument).
 """
 
 import argparse
 import sys
+from pathlib import Path
 
 from .errors import TeaCosimError
 
@@ -34,20 +42,128 @@ def _fmu_check(args):
           f"(sha256 {stamp['modelica_sha256'][:12]}, built {stamp['built']})")
 
 
+def _measure_k(args):
+    from .cosim import CoSimulation
+    from .population import LeafPopulation
+    from .stiffness import StiffnessProcedure, measure_stiffness
+
+    if args.k is not None:
+        leaf, source = {"branchStiffness": args.k}, f"a branch of k = {args.k:g} N/m"
+    else:
+        drawn = LeafPopulation().draw(1, random_state=args.seed)[0]
+        leaf, source = drawn.parameters, f"a leaf drawn from the population (seed {args.seed})"
+    procedure = StiffnessProcedure(averaging_time=args.averaging, lift=args.lift)
+    m = measure_stiffness(CoSimulation(), leaf=leaf, procedure=procedure, random_state=args.seed)
+    print(f"{source}: measured k = {m.stiffness:.1f} ± {m.standard_error:.1f} N/m "
+          f"(true {m.true_stiffness:.1f} N/m, lift {1e3 * m.lift:.2f} mm)")
+
+
+def _model(args):
+    from .pipeline import default_demonstrations, learn, load_demonstrations
+
+    if getattr(args, "demos", None):
+        demos = load_demonstrations(args.demos)
+        origin = f"{len(demos.learning)} demonstrations from {args.demos}"
+    else:
+        demos = default_demonstrations(seed=args.seed)
+        origin = f"the simulated teachers' default set (seed {args.seed})"
+    return demos, learn(demos, random_state=args.seed, n_bootstrap=0), origin
+
+
+def _write_motion(motion, path):
+    from .demos import write_csv
+
+    write_csv(motion.as_demonstration({"simulated_model": "yes"}), path)
+
+
+def _generate(args):
+    from .motion import generate
+
+    _, model, origin = _model(args)
+    motion = generate(model, args.k, args.strategy)
+    _write_motion(motion, args.out)
+    note = " (k outside the taught range: extrapolated)" if motion.extrapolated else ""
+    print(f"{args.strategy} motion for k = {args.k:g} N/m from {origin}: T = {motion.motion_time} steps "
+          f"({motion.time[-1]:.1f} s at 10 Hz), final (y, z, thetaX) = "
+          f"({motion.final_displacement[0]:.4f} m, {motion.final_displacement[1]:.4f} m, "
+          f"{motion.final_displacement[2]:.3f} rad){note} -> {args.out}")
+
+
+def _learn(args):
+    from .motion import generate
+
+    args.demos = args.directory
+    demos, model, origin = _model(args)
+    print(f"learned from {origin}: {len(demos.low)} low (mean k1 = {model.k1:.0f} N/m), "
+          f"{len(demos.high)} high (mean k2 = {model.k2:.0f} N/m)")
+    print(f"motion time law: {model.timing.formula}  (T1 = {model.T1:.1f}, T2 = {model.T2:.1f} steps)")
+    out_dir = Path(args.out_dir) if args.out_dir else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    for k in args.k or []:
+        motion = generate(model, k, args.strategy)
+        line = f"k = {k:g} N/m: T = {motion.motion_time} steps"
+        if out_dir is not None:
+            path = out_dir / f"motion_{args.strategy}_k{k:g}.csv"
+            _write_motion(motion, path)
+            line += f" -> {path}"
+        print(line)
+
+
+def _experiment(args):
+    from .experiment import make_client, run_trials, outcome_counts
+
+    _, model, origin = _model(args)
+    client = make_client(address=args.scheduler, n_workers=args.workers) if (args.workers or args.scheduler) else None
+    try:
+        table = run_trials(model, args.trials, seed=args.seed, client=client, progress=args.progress)
+    finally:
+        if client is not None:
+            client.close()
+    if args.out:
+        from .experiment import write_results
+
+        write_results(table, args.out, config={"trials": args.trials, "seed": args.seed, "model": origin})
+    print(outcome_counts(table).to_string())
+
+
 def _study(args):
     from .study import run_study
 
     run_study(out_dir=args.out, fast=bool(args.fast), benchmarks=not args.no_benchmarks)
 
 
+def _positive_float(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return v
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
 def build_parser():
-    """The argument parser of ``tea-cosim`` (exposed for the documentation test)."""
+    """The argument parser of ``tea-cosim``."""
+    from .motion import STRATEGIES
+
     parser = argparse.ArgumentParser(
         prog="tea-cosim",
         description="Co-simulation study of ProMP plucking motions for a tea-harvesting Jaco2 arm.",
         epilog="Exit codes: 0 success, 1 a tea_cosim error (message on stderr), 2 a usage error.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+
     fmu = sub.add_parser("fmu", help="build or check the plant FMU")
     fmu_sub = fmu.add_subparsers(dest="fmu_command", required=True)
     b = fmu_sub.add_parser("build", help="build fmus/LeafOnBranch.fmu from the Modelica sources",
@@ -60,6 +176,47 @@ def build_parser():
     c.add_argument("--fmu", default=None, help="FMU to check (default fmus/LeafOnBranch.fmu)")
     c.add_argument("--source", default=None, help="Modelica package folder (default fmus/TeaPlucking)")
     c.set_defaults(func=_fmu_check)
+
+    m = sub.add_parser("measure-k", help="measure a branch's stiffness as the robot does (paper III-A)",
+                       epilog="examples: tea-cosim measure-k --k 300 ; tea-cosim measure-k --seed 4")
+    m.add_argument("--k", type=_positive_float, default=None,
+                   help="branch stiffness of the plant (N/m); default: a leaf drawn from the population")
+    m.add_argument("--seed", type=int, default=0, help="seed of the leaf and the sensor noise")
+    m.add_argument("--averaging", type=_positive_float, default=1.0, help="averaging time before and after (s)")
+    m.add_argument("--lift", type=_positive_float, default=0.01, help="lift (m), force-limited")
+    m.set_defaults(func=_measure_k)
+
+    def model_options(p):
+        p.add_argument("--seed", type=int, default=0, help="seed of the simulated teachers (and the run)")
+        p.add_argument("--strategy", default="probabilistic", choices=sorted(STRATEGIES), help="how to make the motion")
+
+    g = sub.add_parser("generate", help="write a motion for a measured stiffness as 10 Hz waypoints (CSV)",
+                       epilog="example: tea-cosim generate --k 320 --strategy probabilistic --out motion.csv")
+    g.add_argument("--k", type=_positive_float, required=True, help="measured branch stiffness (N/m)")
+    g.add_argument("--out", required=True, help="CSV file to write (the demonstration format, 10 Hz)")
+    g.add_argument("--demos", default=None, help="learn from this folder of CSV demonstrations instead")
+    model_options(g)
+    g.set_defaults(func=_generate)
+
+    lr = sub.add_parser("learn", help="learn primitives and T(k) from a folder of your own CSV demonstrations",
+                        epilog="example: tea-cosim learn my_logs/ --k 150 --k 600 --out-dir motions/")
+    lr.add_argument("directory", help="folder of *.csv demonstrations (see tea_cosim.demos for the format)")
+    lr.add_argument("--k", type=_positive_float, action="append", help="write a motion for this k (repeatable)")
+    lr.add_argument("--out-dir", default=None, help="where to write the motions")
+    model_options(lr)
+    lr.set_defaults(func=_learn)
+
+    e = sub.add_parser("experiment", help="the plucking experiment: every strategy on the same leaves",
+                       epilog="example: tea-cosim experiment --trials 20 --workers 2 --out results/trials.csv")
+    e.add_argument("--trials", type=_positive_int, default=20, help="leaves (each meets every strategy)")
+    e.add_argument("--workers", type=int, default=0, help="Dask workers on this machine (0: serial)")
+    e.add_argument("--scheduler", default=None, help="address of a Dask scheduler, e.g. tcp://host:8786")
+    e.add_argument("--out", default=None, help="CSV file for the trial table (a .json beside it records the run)")
+    e.add_argument("--demos", default=None, help="learn from this folder of CSV demonstrations instead")
+    e.add_argument("--progress", action="store_true", help="show a progress bar")
+    e.add_argument("--seed", type=int, default=0, help="seed of the teachers, leaves and sensors")
+    e.set_defaults(func=_experiment)
+
     s = sub.add_parser("study", help="execute every notebook with papermill into results/",
                        epilog="example: tea-cosim study --fast 1")
     s.add_argument("--fast", type=int, choices=(0, 1), default=0, help="small parameters for a quick run")
@@ -76,6 +233,9 @@ def main(argv=None):
     try:
         args.func(args)
     except TeaCosimError as exc:
+        print(f"tea-cosim: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as exc:
         print(f"tea-cosim: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
     return EXIT_OK

@@ -14,7 +14,7 @@ from .errors import InputError
 from .motion import PluckingModel
 from .teacher import DemonstrationSet, teach_default_set
 
-__all__ = ["default_demonstrations", "load_demonstrations", "learn", "EXAMPLE_DATA"]
+__all__ = ["default_demonstrations", "load_demonstrations", "learn", "write_example_data", "EXAMPLE_DATA"]
 
 #: A small example data set shipped with the package: simulated demonstrations in the CSV format.
 EXAMPLE_DATA = Path(__file__).resolve().parent / "data" / "example_demonstrations"
@@ -72,3 +72,24 @@ def learn(demonstrations, **kwargs):
             f"Parameter `demonstrations`: expected a DemonstrationSet, got {type(demonstrations).__name__}"
         )
     return PluckingModel.learn(demonstrations.low, demonstrations.high, **kwargs)
+
+
+def write_example_data(directory=EXAMPLE_DATA, seed=1, n_low=4, n_high=4):
+    """Write a small simulated demonstration set as CSV files (how :data:`EXAMPLE_DATA` was made).
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    from .demos import write_csv
+
+    demos = teach_default_set(random_state=seed, n_low=n_low, n_high=n_high, n_heldout=1)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for group in ("low", "high"):
+        for i, d in enumerate(getattr(demos, group)):
+            path = directory / f"{group}_{i + 1:02d}_k{d.stiffness:.0f}.csv"
+            write_csv(d, path)
+            paths.append(path)
+    return paths
