@@ -227,7 +227,22 @@ def build_parser():
 
 
 def main(argv=None):
-    """Run the command line; returns the exit code."""
+    """Run the command line; returns the exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command-line arguments, without the program name. ``None`` (the
+        default) lets :mod:`argparse` read ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        ``EXIT_OK`` (0) on success, ``EXIT_ERROR`` (1) when the command raised
+        a :class:`TeaCosimError` or an :class:`OSError`. Usage errors are
+        reported by :mod:`argparse`, which raises :class:`SystemExit` with
+        code 2 (``EXIT_USAGE``).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
