@@ -37,7 +37,15 @@ _POSE_UNITS = ("m", "m", "rad")
 
 
 class CoSimulationError(TeaCosimError):
-    """The co-simulation could not go on; ``record`` holds what was recorded until then."""
+    """The co-simulation could not go on; ``record`` holds what was recorded until then.
+
+    Parameters
+    ----------
+    message : str
+        What failed: the time, the part of the loop and the underlying error's message.
+    record : TrialRecord, optional
+        The trial up to the failure (stop reason ``"error"``); kept as the ``record`` attribute.
+    """
 
     def __init__(self, message, record=None):
         super().__init__(message)
@@ -61,15 +69,35 @@ class Reference:
     def at(self, t, state):
         """Reference and its rate at time ``t`` given the arm's :class:`~tea_cosim.robot.ArmState`.
 
+        Parameters
+        ----------
+        t : float
+            Time since the start of the trial (s).
+        state : tea_cosim.robot.ArmState
+            The arm at ``t`` (the state returned by the last reset or step).
+
         Returns
         -------
         (numpy.ndarray, numpy.ndarray)
-            Shapes (3,) and (3,).
+            Shapes (3,) and (3,): the reference (y m, z m, theta_x rad) relative to the grasp pose and its
+            rate (m/s, m/s, rad/s).
         """
         raise NotImplementedError
 
     def sample(self, times):
-        """Reference and rate on a grid, shapes (n, 3) each, or None if it depends on the state."""
+        """Reference and rate on a grid, shapes (n, 3) each, or None if it depends on the state.
+
+        Parameters
+        ----------
+        times : array_like, shape (n,)
+            Times since the start of the trial (s).
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray) or None
+            Shapes (n, 3) and (n, 3), as in :meth:`at`; this base implementation returns None, so the
+            master calls :meth:`at` at every robot period.
+        """
         return None
 
 
@@ -101,6 +129,20 @@ class TrajectoryReference(Reference):
         self.duration = float(t[-1])
 
     def sample(self, times):
+        """Reference and rate on a grid: positions interpolated linearly, rates piecewise constant.
+
+        Parameters
+        ----------
+        times : array_like, shape (n,)
+            Times since the start of the trial (s). Outside ``[0, duration]`` the positions are held at the
+            first / last sample.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            Shapes (n, 3) and (n, 3): positions (y m, z m, theta_x rad) and the rate of the segment each time
+            falls in (m/s, m/s, rad/s), zero from ``duration`` on.
+        """
         times = np.asarray(times, dtype=float)
         ref = np.column_stack([np.interp(times, self.time, self.positions[:, j]) for j in range(3)])
         idx = np.clip(np.searchsorted(self.time, times, side="right") - 1, 0, self.rates.shape[0] - 1)
@@ -108,6 +150,20 @@ class TrajectoryReference(Reference):
         return ref, rate
 
     def at(self, t, state):
+        """Reference and rate at one time, as :meth:`sample` at ``[t]``.
+
+        Parameters
+        ----------
+        t : float
+            Time since the start of the trial (s).
+        state : tea_cosim.robot.ArmState or None
+            Ignored: a sampled trajectory does not depend on the arm's state.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            Shapes (3,) and (3,).
+        """
         ref, rate = self.sample(np.array([t]))
         return ref[0], rate[0]
 
@@ -150,6 +206,8 @@ class TrialRecord:
         ``"detached"``, ``"torn"``, ``"pulledOut"`` or ``"end of motion"``.
     parameters : dict
         The plant parameters of the trial.
+    flags : tuple of str
+        Names of the plant's flag columns in ``data``.
     """
 
     data: dict
