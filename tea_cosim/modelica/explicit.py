@@ -29,6 +29,8 @@ class ExplicitModel:
 
     Attributes
     ----------
+    name : str
+        Name of the flat model it was made from.
     states, inputs, parameters, algebraics : list of FlatVariable
         ``parameters`` holds only the free (numeric) ones; parameters bound to expressions are computed.
     calculated : list of FlatVariable
@@ -37,6 +39,8 @@ class ExplicitModel:
         ``(x[n_x], u[n_u], p[n_p]) -> xdot[n_x]``.
     algebraics_fn : casadi.Function
         ``(x, u, p) -> alg[n_alg]`` in the order of ``algebraics``.
+    calculated_fn : casadi.Function
+        ``p -> calc[n_calc]``: the values of ``calculated`` (in that order) from the free parameters.
     checks : casadi.Function
         ``p -> ok[n_asserts]``, 1 where the assert holds.
     asserts : list of (str, str)
@@ -135,6 +139,18 @@ def _solve_blocks(equations, unknowns):
 
 def make_explicit(flat):
     """Turn a :class:`~tea_cosim.modelica.flatten.FlatModel` into an :class:`ExplicitModel`.
+
+    Parameters
+    ----------
+    flat : tea_cosim.modelica.flatten.FlatModel
+        The flattened model: its equations are solved for the state derivatives, the algebraic variables
+        and the parameters bound to expressions.
+
+    Returns
+    -------
+    ExplicitModel
+        Lifted asserts (algebraics named with ``ASSERT_PREFIX``) are left out of ``algebraics`` and
+        evaluated by ``checks``.
 
     Raises
     ------

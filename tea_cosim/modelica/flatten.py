@@ -18,7 +18,32 @@ ASSERT_PREFIX = "_assert"
 
 @dataclass
 class FlatVariable:
-    """One scalar variable of the flat model, with the metadata the FMU needs."""
+    """One scalar variable of the flat model, with the metadata the FMU needs.
+
+    Parameters
+    ----------
+    name : str
+        Flat (dotted) name, for instance ``"petiole.length"``; lifted asserts are named ``_assert<i>``.
+    kind : str
+        ``"state"``, ``"algebraic"``, ``"input"`` or ``"parameter"``.
+    description : str
+        The declaration's comment (for a lifted assert, its message).
+    unit : str or None
+        Modelica ``unit`` attribute, None when not given.
+    quantity : str or None
+        Modelica ``quantity`` attribute, None when not given.
+    start, min, max : float or None
+        The ``start``, ``min`` and ``max`` attributes, in ``unit``; None when absent or not a number.
+    is_boolean : bool
+        Whether the variable is declared ``Boolean`` (lifted asserts are).
+    is_output : bool
+        Whether the declaration has the ``output`` prefix.
+    is_protected : bool
+        Whether it is declared in a ``protected`` section (lifted asserts are).
+    value : float or casadi.MX or None
+        For a parameter, its binding: a number, or a CasADi expression of other parameters (a calculated
+        parameter); None for the other kinds.
+    """
 
     name: str
     kind: str  # "state", "algebraic", "input", "parameter"
@@ -36,7 +61,29 @@ class FlatVariable:
 
 @dataclass
 class FlatModel:
-    """The flat DAE ``0 = residual(der(x), x, alg, u, p)`` and its variables."""
+    """The flat DAE ``0 = residual(der(x), x, alg, u, p)`` and its variables.
+
+    Parameters
+    ----------
+    name : str
+        Full name of the flattened model, for instance ``"TeaPlucking.LeafOnBranch"``.
+    states : list of FlatVariable
+        The differentiated variables ``x``.
+    algebraics : list of FlatVariable
+        The algebraic variables ``alg``, lifted asserts included.
+    inputs : list of FlatVariable
+        The inputs ``u`` (top-level ``input`` declarations included).
+    parameters : list of FlatVariable
+        The parameters ``p``, free and calculated (see :attr:`FlatVariable.value`).
+    symbols : dict of str to casadi.MX
+        The CasADi symbol of every variable, by name.
+    der_symbols : dict of str to casadi.MX
+        The symbol of ``der(x)``, by state name.
+    equations : list of casadi.MX
+        The residuals, each equal to 0.
+    asserts : list of (str, str)
+        The lifted asserts: the Boolean variable's name and the assert's message.
+    """
 
     name: str
     states: list  # list[FlatVariable]
