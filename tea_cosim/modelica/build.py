@@ -111,8 +111,16 @@ def source_hash(source_dir=None):
     return _sha256_files(files, root)
 
 
+#: Version of the translation (flattening, explicit solve, code layout). Bump it when a change to the build's
+#: Python code changes the generated FMU: the stamp then marks older FMUs stale. Edits that cannot change the
+#: output (documentation) leave it alone, so they do not make the committed FMU stale.
+BUILD_FORMAT_VERSION = "1"
+
+
 def _layer_hash():
-    return _sha256_files([_C_LAYER, Path(__file__), _HERE / "explicit.py", _HERE / "flatten.py"], _HERE)
+    h = hashlib.sha256(f"tea_cosim build format {BUILD_FORMAT_VERSION}\0".encode())
+    h.update(_C_LAYER.read_bytes())
+    return h.hexdigest()
 
 
 # ---------------------------------------------------------------------------------------------- layout
