@@ -84,7 +84,19 @@ class Motion:
         return TrajectoryReference(self.time, self.positions)
 
     def as_demonstration(self, metadata=None):
-        """The motion in the demonstration format (to write it as CSV for a real arm)."""
+        """The motion in the demonstration format (to write it as CSV for a real arm).
+
+        Parameters
+        ----------
+        metadata : dict of str to str or number, optional
+            Extra metadata for the demonstration, added to ``{"strategy": self.strategy}`` (a ``strategy``
+            key here replaces the motion's).
+
+        Returns
+        -------
+        tea_cosim.demos.Demonstration
+            The positions on the 10 Hz grid from 0 s, with the motion's stiffness.
+        """
         meta = {"strategy": self.strategy}
         meta.update(metadata or {})
         return Demonstration.from_positions(self.positions, self.stiffness, meta)
@@ -113,6 +125,9 @@ class PluckingModel:
         ``timing.predict(k1)``, ``timing.predict(k2)``.
     padded_length : int
         Length all demonstrations were padded to (steps).
+    timing_candidates : list of tea_cosim.timing.TimingModel
+        Every law fitted by :meth:`learn`, by increasing MSE (see :func:`tea_cosim.timing.fit_all`);
+        empty unless given.
     """
 
     def __init__(self, low, high, timing, k1, k2, padded_length, contextual=None, timing_candidates=()):
@@ -209,7 +224,23 @@ class Strategy:
     name = "strategy"
 
     def positions(self, model, k, T):
-        """Reference (y, z, theta_x) of shape (T, 3) for stiffness k and motion time T."""
+        """Reference (y, z, theta_x) of shape (T, 3) for stiffness k and motion time T.
+
+        Parameters
+        ----------
+        model : PluckingModel
+            The learned primitives and timing.
+        k : float
+            Measured stiffness (N/m), > 0.
+        T : int
+            Motion time (10 Hz steps), ``model.motion_time(k)`` when called through the strategy.
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+            (y m, z m, theta_x rad) relative to the grasp pose; the strategy's call checks the shape and
+            that the values are finite.
+        """
         raise NotImplementedError
 
     def __call__(self, model, k):
@@ -237,6 +268,20 @@ class Probabilistic(Strategy):
     name = "probabilistic"
 
     def positions(self, model, k, T):
+        """Mean of ``combine([model.low, model.high], model.activations(k))`` over T steps.
+
+        Parameters
+        ----------
+        model : PluckingModel
+        k : float
+            Measured stiffness (N/m), which sets the activations.
+        T : int
+            Motion time (10 Hz steps).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
         return combine([model.low, model.high], model.activations(k)).mean_trajectory(T)
 
 
@@ -246,6 +291,20 @@ class NonProbabilistic(Strategy):
     name = "non_probabilistic"
 
     def positions(self, model, k, T):
+        """Mean of ``mean_combination([model.low, model.high], model.activations(k))`` over T steps.
+
+        Parameters
+        ----------
+        model : PluckingModel
+        k : float
+            Measured stiffness (N/m), which sets the activations.
+        T : int
+            Motion time (10 Hz steps).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
         return mean_combination([model.low, model.high], model.activations(k)).mean_trajectory(T)
 
 
@@ -255,6 +314,20 @@ class WithoutRotation(Strategy):
     name = "y_z"
 
     def positions(self, model, k, T):
+        """The :class:`Probabilistic` positions with theta_x set to 0.
+
+        Parameters
+        ----------
+        model : PluckingModel
+        k : float
+            Measured stiffness (N/m).
+        T : int
+            Motion time (10 Hz steps).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
         pos = Probabilistic().positions(model, k, T)
         pos[:, 2] = 0.0
         return pos
@@ -266,6 +339,20 @@ class VerticalOnly(Strategy):
     name = "z"
 
     def positions(self, model, k, T):
+        """The :class:`Probabilistic` positions with y and theta_x set to 0.
+
+        Parameters
+        ----------
+        model : PluckingModel
+        k : float
+            Measured stiffness (N/m).
+        T : int
+            Motion time (10 Hz steps).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
         pos = Probabilistic().positions(model, k, T)
         pos[:, [0, 2]] = 0.0
         return pos
@@ -277,6 +364,26 @@ class Contextual(Strategy):
     name = "contextual"
 
     def positions(self, model, k, T):
+        """Mean of ``model.contextual.condition(k)`` over T steps.
+
+        Parameters
+        ----------
+        model : PluckingModel
+            Must have been learned with ``contextual=True``.
+        k : float
+            Measured stiffness (N/m), the context.
+        T : int
+            Motion time (10 Hz steps).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+
+        Raises
+        ------
+        InputError
+            If ``model.contextual`` is None.
+        """
         if model.contextual is None:
             raise InputError("Parameter `model`: it was learned without a contextual ProMP (contextual=False)")
         return model.contextual.condition(k).mean_trajectory(T)
@@ -286,7 +393,18 @@ STRATEGIES = {}
 
 
 def register_strategy(strategy):
-    """Add a :class:`Strategy` instance to :data:`STRATEGIES` under its ``name`` (replacing one of that name)."""
+    """Add a :class:`Strategy` instance to :data:`STRATEGIES` under its ``name`` (replacing one of that name).
+
+    Parameters
+    ----------
+    strategy : Strategy
+        An instance (not a class); its ``name`` is the key.
+
+    Returns
+    -------
+    Strategy
+        ``strategy`` itself.
+    """
     if not isinstance(strategy, Strategy):
         raise InputError(f"Parameter `strategy`: expected a Strategy instance, got {type(strategy).__name__}")
     STRATEGIES[strategy.name] = strategy
@@ -309,6 +427,20 @@ def get_strategy(name):
 def generate(model, k, strategy="probabilistic"):
     """A motion for a measured stiffness.
 
+    Parameters
+    ----------
+    model : PluckingModel
+        The learned primitives and timing.
+    k : float
+        Measured stiffness (N/m), > 0.
+    strategy : str or Strategy
+        A registered strategy's name (see :data:`STRATEGIES`) or a :class:`Strategy` instance.
+
+    Returns
+    -------
+    Motion
+        On the 10 Hz grid, ``model.motion_time(k)`` steps long.
+
     Examples
     --------
     >>> motion = generate(model, 320.0, "probabilistic")   # doctest: +SKIP
@@ -322,6 +454,20 @@ def final_displacement_rmse(model, heldout, strategy, n_bootstrap=1000, random_s
 
     For each held-out demonstration the strategy makes a motion for its measured k; the error is the
     difference of the last (y, z, theta_x), the displacement that plucks the leaf (paper section IV).
+
+    Parameters
+    ----------
+    model : PluckingModel
+        The learned model the strategy uses.
+    heldout : sequence of Demonstration
+        The held-out taught motions (at least 2), compared after shifting to the origin.
+    strategy : str or Strategy
+        See :func:`generate`.
+    n_bootstrap : int or None
+        Bootstrap resamples for the confidence intervals; 0 or None skips them (``ci_low`` and ``ci_high``
+        are NaN).
+    random_state : numpy.random.Generator or int, optional
+        Source of the bootstrap resampling.
 
     Returns
     -------
@@ -364,6 +510,11 @@ def regularizer_study(low, high, heldout, values, strategy="probabilistic", n_ba
     values : sequence of float
         Relative regularisers (see :meth:`tea_cosim.promp.ProMP.fit`).
     strategy : str or Strategy
+    n_basis : int
+        Basis functions per DoF of the learned ProMPs.
+    random_state : numpy.random.Generator or int, optional
+        Passed to :meth:`PluckingModel.learn` and :func:`final_displacement_rmse`; neither bootstraps here,
+        so it does not change the result.
 
     Returns
     -------
