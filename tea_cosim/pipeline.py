@@ -21,7 +21,23 @@ EXAMPLE_DATA = Path(__file__).resolve().parent / "data" / "example_demonstration
 
 
 def default_demonstrations(seed=0, cosim=None, **kwargs):
-    """The simulated teachers' default set (9 soft, 14 stiff, 10 held out); see :func:`teach_default_set`."""
+    """The simulated teachers' default set (9 soft, 14 stiff, 10 held out); see :func:`teach_default_set`.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.Generator
+        One seed for the teachers, the leaves and the sensors (``random_state`` of
+        :func:`~tea_cosim.teacher.teach_default_set`).
+    cosim : tea_cosim.cosim.CoSimulation, optional
+        The co-simulation to demonstrate through; a new default one if None.
+    **kwargs
+        Passed to :func:`~tea_cosim.teacher.teach_default_set` (``n_low``, ``n_high``, ``n_heldout``,
+        ``teacher``, ``k_ranges``).
+
+    Returns
+    -------
+    tea_cosim.teacher.DemonstrationSet
+    """
     return teach_default_set(cosim=cosim, random_state=seed, **kwargs)
 
 
@@ -37,6 +53,8 @@ def load_demonstrations(directory, threshold=None, heldout_fraction=0.0, random_
         the operator's split of the paper done by rule. Demonstrations with k below go to ``low``.
     heldout_fraction : float
         Fraction of demonstrations (taken at random from both groups) kept out of learning, in [0, 0.5).
+    random_state : numpy.random.Generator or int, optional
+        Chooses the held-out demonstrations; unused when ``heldout_fraction`` is 0.
 
     Returns
     -------
@@ -66,7 +84,20 @@ def load_demonstrations(directory, threshold=None, heldout_fraction=0.0, random_
 
 
 def learn(demonstrations, **kwargs):
-    """Learn the :class:`~tea_cosim.motion.PluckingModel` from a :class:`~tea_cosim.teacher.DemonstrationSet`."""
+    """Learn the :class:`~tea_cosim.motion.PluckingModel` from a :class:`~tea_cosim.teacher.DemonstrationSet`.
+
+    Parameters
+    ----------
+    demonstrations : tea_cosim.teacher.DemonstrationSet
+        Its ``low`` and ``high`` groups are learned from; ``heldout`` is not used.
+    **kwargs
+        Passed to :meth:`tea_cosim.motion.PluckingModel.learn` (``n_basis``, ``cov_regularizer``,
+        ``timing_family``, ``random_state``...).
+
+    Returns
+    -------
+    tea_cosim.motion.PluckingModel
+    """
     if not isinstance(demonstrations, DemonstrationSet):
         raise InputError(
             f"Parameter `demonstrations`: expected a DemonstrationSet, got {type(demonstrations).__name__}"
@@ -77,9 +108,22 @@ def learn(demonstrations, **kwargs):
 def write_example_data(directory=EXAMPLE_DATA, seed=1, n_low=4, n_high=4):
     """Write a small simulated demonstration set as CSV files (how :data:`EXAMPLE_DATA` was made).
 
+    Parameters
+    ----------
+    directory : path-like
+        Folder to write into (created if missing); existing files of the same names are replaced.
+        Default :data:`EXAMPLE_DATA`.
+    seed : int or numpy.random.Generator
+        Seed of the teachers, leaves and sensors.
+    n_low, n_high : int
+        Number of low- and high-stiffness demonstrations, written as ``low_<i>_k<k>.csv`` and
+        ``high_<i>_k<k>.csv`` (``<k>`` the measured stiffness in N/m, rounded). One held-out demonstration
+        is also taught but not written.
+
     Returns
     -------
     list of pathlib.Path
+        The files written, low group first.
     """
     from .demos import write_csv
 
