@@ -399,7 +399,23 @@ class Plant:
         return result
 
     def model_description_unit(self, name):
-        """Unit of an FMU variable as its model description declares it (``"1"`` when it has none)."""
+        """Unit of an FMU variable as its model description declares it (``"1"`` when it has none).
+
+        Parameters
+        ----------
+        name : str
+            The variable's name in the FMU's model description, for instance ``"Fz"``.
+
+        Returns
+        -------
+        str
+            The variable's own unit, else that of its declared type.
+
+        Raises
+        ------
+        InputError
+            If the FMU has no variable ``name``.
+        """
         var = self._vars.get(name)
         if var is None:
             raise InputError(f"Parameter `name`: {self.fmu_path.name} has no variable {name!r}")
