@@ -34,6 +34,21 @@ def lift_response(plant, stiffnesses, lift=0.01, duration=2.0, dt=0.01, **leaf):
     ``**leaf`` are further leaf parameters for :meth:`~tea_cosim.plant.Plant.reset` (a stiff branch lifted by
     1 cm pulls harder than the default grip holds, so a firmer grip shows the branch alone).
 
+    Parameters
+    ----------
+    plant : tea_cosim.plant.Plant
+        The plant FMU, reset for every stiffness.
+    stiffnesses : array_like, shape (m,)
+        Branch stiffnesses (``branchStiffness``, N/m), one run each.
+    lift : float
+        Final height of the hand (m), reached by a minimum-jerk ramp (:func:`smooth_ramp`).
+    duration : float
+        Duration of the ramp (s); the lift is then held for 0.5 s.
+    dt : float
+        Sample (and plant step) interval of the hand trajectory (s).
+    **leaf
+        Leaf parameters for :meth:`~tea_cosim.plant.Plant.reset` (``branchStiffness`` is set per run).
+
     Returns
     -------
     dict
@@ -51,10 +66,18 @@ def pull_at_break(plant, rotations, pull_rate=0.005, rotate_time=1.0, duration=8
 
     Parameters
     ----------
+    plant : tea_cosim.plant.Plant
+        The plant FMU, reset for every rotation.
     rotations : array_like, shape (m,)
         Rotation held during the pull (rad).
     pull_rate : float
         Lift speed after the rotation (m/s).
+    rotate_time : float
+        Duration of the minimum-jerk turn to the rotation (s); the pull starts when it ends.
+    duration : float
+        Length of each run, the turn included (s).
+    dt : float
+        Sample (and plant step) interval of the hand trajectory (s).
     **leaf
         Leaf parameters for :meth:`~tea_cosim.plant.Plant.reset`.
 
@@ -81,6 +104,25 @@ def pull_at_break(plant, rotations, pull_rate=0.005, rotate_time=1.0, duration=8
 def outcome_map(plant, rotations, laterals, lift=0.01, duration=3.0, hold=1.0, dt=0.01, **leaf):
     """Outcome of smooth motions to every (rotation, lateral) amplitude pair, with a fixed lift.
 
+    Parameters
+    ----------
+    plant : tea_cosim.plant.Plant
+        The plant FMU, reset for every pair.
+    rotations : array_like, shape (m,)
+        Final rotations theta_x (rad).
+    laterals : array_like, shape (p,)
+        Final lateral displacements y (m).
+    lift : float
+        Final height z (m), the same for every pair.
+    duration : float
+        Duration of the minimum-jerk motion of y, z and theta_x together (s).
+    hold : float
+        Time the end pose is held afterwards (s).
+    dt : float
+        Sample (and plant step) interval of the hand trajectory (s).
+    **leaf
+        Leaf parameters for :meth:`~tea_cosim.plant.Plant.reset`.
+
     Returns
     -------
     numpy.ndarray of int, shape (len(rotations), len(laterals))
@@ -99,6 +141,25 @@ def outcome_map(plant, rotations, laterals, lift=0.01, duration=3.0, hold=1.0, d
 
 
 def vertical_pull(plant, lift=0.03, duration=3.0, dt=0.01, **leaf):
-    """A pure vertical pull (no rotation, no lateral motion): the full recorded trace of :meth:`Plant.run`."""
+    """A pure vertical pull (no rotation, no lateral motion): the full recorded trace of :meth:`Plant.run`.
+
+    Parameters
+    ----------
+    plant : tea_cosim.plant.Plant
+        The plant FMU.
+    lift : float
+        Final height of the hand (m), reached by a minimum-jerk ramp (:func:`smooth_ramp`).
+    duration : float
+        Duration of the ramp (s); the lift is then held for 0.5 s.
+    dt : float
+        Sample (and plant step) interval of the hand trajectory (s).
+    **leaf
+        Leaf parameters for :meth:`~tea_cosim.plant.Plant.reset`.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        As :meth:`~tea_cosim.plant.Plant.run`: ``time`` and every output and flag, each of shape (n,).
+    """
     t = np.arange(0.0, duration + 0.5, dt)
     return plant.run(t, 0 * t, lift * smooth_ramp(t, duration), 0 * t, **leaf)
