@@ -171,7 +171,29 @@ class LeafPopulation:
         return leaves
 
     def draw_in_range(self, n, k_low, k_high, random_state=None, max_tries=100000):
-        """Draw ``n`` leaves whose branch stiffness lies in ``[k_low, k_high]`` (rejection sampling)."""
+        """Draw ``n`` leaves whose branch stiffness lies in ``[k_low, k_high]`` (rejection sampling).
+
+        Parameters
+        ----------
+        n : int
+            Number of leaves wanted.
+        k_low, k_high : float
+            Bounds of the branch stiffness (N/m), ``0 < k_low < k_high``, both included.
+        random_state : numpy.random.Generator or int, optional
+            Source of the draws.
+        max_tries : int
+            Most leaves drawn (one at a time with :meth:`draw`) before giving up.
+
+        Returns
+        -------
+        list of Leaf
+
+        Raises
+        ------
+        InputError
+            If the bounds are invalid, or fewer than ``n`` leaves fell in the range within ``max_tries``
+            draws.
+        """
         if not (0 < k_low < k_high):
             raise InputError(f"Parameter `k_low`: need 0 < k_low < k_high, got {k_low}, {k_high}")
         rng = _as_generator(random_state)
