@@ -65,6 +65,17 @@ _NOISE_BLOCK = 256  # torque-noise draws made at once (a Generator call per tick
 class ArmState:
     """The arm at one instant (read-only views of one array).
 
+    Made by :meth:`Jaco2.reset` and :meth:`Jaco2.step`.
+
+    Parameters
+    ----------
+    time : float
+        Time since :meth:`Jaco2.reset` (s).
+    data : numpy.ndarray, shape (53,)
+        The step function's state (24 values, laid out by :data:`~tea_cosim.robot.step.STATE_LAYOUT`)
+        followed by its outputs (29, :data:`~tea_cosim.robot.step.OUTPUT_LAYOUT`). It is made read-only in
+        place, and the attributes below are views of it.
+
     Attributes
     ----------
     time : float
