@@ -195,7 +195,19 @@ class CompiledFunction:
         return buf
 
     def call(self, binding=None):
-        """Evaluate the Function on the bound buffers (default: :attr:`inputs` into :attr:`outputs`)."""
+        """Evaluate the Function on the bound buffers (default: :attr:`inputs` into :attr:`outputs`).
+
+        Parameters
+        ----------
+        binding : tuple, optional
+            A binding returned by :meth:`bind`; None uses the default one, on :attr:`inputs` and
+            :attr:`outputs`.
+
+        Raises
+        ------
+        SolverError
+            If the compiled function returns a non-zero status.
+        """
         arg, res = (binding or self._default)[:2]
         if self._entry(arg, res, self._iw, self._w, 0):
             raise SolverError(f"{self.function.name()}: the compiled function returned an error")
