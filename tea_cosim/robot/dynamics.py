@@ -74,13 +74,35 @@ def mass_points_expr(q):
 
 
 def gravity_torque_expr(q):
-    """Joint torques (6,) that hold the arm still against gravity, ``dV/dq`` with ``V = g sum m_i z_i``."""
+    """Joint torques (6,) that hold the arm still against gravity, ``dV/dq`` with ``V = g sum m_i z_i``.
+
+    Parameters
+    ----------
+    q : casadi.SX or casadi.MX, shape (6,)
+        Joint angles (rad): a purely symbolic column, since the torques are its gradient.
+
+    Returns
+    -------
+    casadi.SX or casadi.MX, shape (6,)
+        Torques (N m).
+    """
     V = sum(GRAVITY_M_S2 * mi * pi[2] for mi, pi in mass_points_expr(q))
     return ca.gradient(V, q)
 
 
 def inertia_diagonal_expr(q):
-    """Inertia (6,) seen by each joint: point-mass diagonal plus reflected rotor inertia (kg m^2)."""
+    """Inertia (6,) seen by each joint: point-mass diagonal plus reflected rotor inertia (kg m^2).
+
+    Parameters
+    ----------
+    q : casadi.SX or casadi.MX, shape (6,)
+        Joint angles (rad): a purely symbolic column, since the point masses' Jacobians are taken in it.
+
+    Returns
+    -------
+    casadi.SX or casadi.MX, shape (6,)
+        Inertias (kg m^2).
+    """
     diag = ca.DM(REFLECTED_ROTOR_INERTIA_KGM2)
     for mi, pi in mass_points_expr(q):
         Jp = ca.jacobian(pi, q)
