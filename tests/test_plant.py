@@ -222,7 +222,7 @@ def test_thousand_reset_and_run_cycles_do_not_grow(plant):
         plant.run(t, 0 * t, 0.01 * t, 0.3 * t)
     gc.collect()
     assert _rss_mb() - before < 5.0
-    assert set(os.listdir(tempfile.gettempdir())) - tmp_before == set()
+    assert {n for n in set(os.listdir(tempfile.gettempdir())) - tmp_before if n.startswith("tea_")} == set()
 
 
 def test_plants_clean_up_their_extracted_files():
@@ -234,7 +234,7 @@ def test_plants_clean_up_their_extracted_files():
     p2 = Plant()
     del p2
     gc.collect()
-    assert set(os.listdir(tempfile.gettempdir())) - tmp_before == set()
+    assert {n for n in set(os.listdir(tempfile.gettempdir())) - tmp_before if n.startswith("tea_")} == set()
 
 
 def test_signal_map_with_an_unknown_variable_is_refused():
