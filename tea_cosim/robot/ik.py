@@ -71,7 +71,24 @@ def _ik_solver(grasp_offset):
 
 
 def check_rotation_matrix(R, name="rotation"):
-    """Return ``R`` as a (3, 3) array after checking it is a proper rotation (orthonormal, det +1, to 1e-6)."""
+    """Return ``R`` as a (3, 3) array after checking it is a proper rotation (orthonormal, det +1, to 1e-6).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        The matrix to check.
+    name : str
+        The parameter's name in the :class:`InputError` message.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+
+    Raises
+    ------
+    InputError
+        If ``R`` is not finite, not (3, 3), or not a proper rotation.
+    """
     R = as_finite_array(R, name, shape=(3, 3))
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
         raise InputError(f"Parameter `{name}`: not a rotation matrix (R^T R != I or det R < 0)")
