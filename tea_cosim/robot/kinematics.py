@@ -339,7 +339,24 @@ def rotation_from_euler_xyz(angles):
 
 
 def check_joint_limits(q, name="q"):
-    """Raise :class:`InputError` if ``q`` (6,) violates the j2/j3 position limits; return it as an array."""
+    """Raise :class:`InputError` if ``q`` (6,) violates the j2/j3 position limits; return it as an array.
+
+    Parameters
+    ----------
+    q : array_like, shape (6,)
+        Joint angles (rad), checked against :data:`JOINT_LOWER_RAD` and :data:`JOINT_UPPER_RAD` (to 1e-9 rad).
+    name : str
+        The parameter's name in the :class:`InputError` message.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+
+    Raises
+    ------
+    InputError
+        If ``q`` is not finite, not of shape (6,), or outside the limits (the first offending joint is named).
+    """
     q = as_finite_array(q, name, shape=(N_JOINTS,))
     bad = np.flatnonzero((q < JOINT_LOWER_RAD - 1e-9) | (q > JOINT_UPPER_RAD + 1e-9))
     if bad.size:
