@@ -49,7 +49,24 @@ _PLANT_AXES = (1, 2, 3)  # Fy, Fz, Mx within (Fx, Fy, Fz, Mx, My, Mz)
 
 
 def as_generator(random_state, name="random_state"):
-    """A :class:`numpy.random.Generator` from a Generator (returned as is), an int seed or a SeedSequence."""
+    """A :class:`numpy.random.Generator` from a Generator (returned as is), an int seed or a SeedSequence.
+
+    Parameters
+    ----------
+    random_state : numpy.random.Generator or int or numpy.random.SeedSequence
+        The source of randomness; None and booleans are refused, so that every draw is seeded explicitly.
+    name : str
+        The parameter's name in the :class:`InputError` message.
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    InputError
+        For any other type (None and booleans included).
+    """
     if isinstance(random_state, np.random.Generator):
         return random_state
     if isinstance(random_state, (bool, np.bool_)) or random_state is None:
