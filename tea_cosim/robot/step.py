@@ -132,6 +132,22 @@ def pose_coordinates_expr(q, grasp_position, grasp_rotation, grasp_offset=GRASP_
     ``(dx, dy, dz)`` is the position difference in the base frame (m); ``(a, b, c)`` are the XYZ angles of
     ``R_rel = R(q) R_grasp^T = Rx(a) Ry(b) Rz(c)`` (rad), so ``a`` is theta_x, the rotation about the world X axis,
     and ``b``, ``c`` the held rotations about Y and Z.
+
+    Parameters
+    ----------
+    q : casadi.SX or casadi.MX, shape (6,)
+        Joint angles (rad).
+    grasp_position : casadi.SX or array_like, shape (3,)
+        Grasp-point position of the grasp pose in the base frame (m).
+    grasp_rotation : casadi.SX or numpy.ndarray, shape (3, 3)
+        Grasp-frame orientation of the grasp pose (columns: hand x, y, z in the base frame).
+    grasp_offset : float
+        Fingertip distance beyond the end-effector frame (m).
+
+    Returns
+    -------
+    casadi.SX or casadi.MX, shape (6,)
+        ``(dx, dy, dz, a, b, c)``.
     """
     T = grasp_transform(q, grasp_offset)
     R_rel = ca.mtimes(T[:3, :3], grasp_rotation.T)
@@ -223,7 +239,33 @@ def build_step_function(dt=0.01, substeps=10, grasp_offset=GRASP_OFFSET_M):
 
 def step_parameters(grasp_position, grasp_rotation, gains, servo_time_constant, compliance=None,
                        filter_coefficient=1.0, torque_bias=None, command_delay=True):
-    """Parameter vector of :func:`build_step_function` (see :data:`PARAMETER_LAYOUT`), shape (29,)."""
+    """Parameter vector of :func:`build_step_function` (see :data:`PARAMETER_LAYOUT`), shape (29,).
+
+    Parameters
+    ----------
+    grasp_position : array_like, shape (3,)
+        Grasp-point position of the grasp pose in the base frame (m).
+    grasp_rotation : array_like, shape (3, 3)
+        Grasp-frame orientation of the grasp pose (packed column-major).
+    gains : tea_cosim.robot.controller.TrackingGains
+        Supplies ``kp_translation``, ``kp_rotation``, ``feedforward`` and ``damping``.
+    servo_time_constant : float
+        Velocity-loop time constant of the joint servo (s), :attr:`~tea_cosim.robot.servo.ServoModel.time_constant`.
+    compliance : tea_cosim.robot.compliance.HandCompliance, optional
+        Supplies the hand's stiffness (k_y N/m, k_z N/m, k_rot N m/rad); default ``HandCompliance()``.
+    filter_coefficient : float
+        Weight of the new wrench estimate in the first-order filter applied each period,
+        ``measured += filter_coefficient * (estimate - measured)``; 1 means no filtering (see
+        :meth:`~tea_cosim.robot.sensing.ForceSensing.filter_coefficient`).
+    torque_bias : array_like, shape (6,), optional
+        Joint torque-sensor bias (N m); zero by default.
+    command_delay : bool
+        True: the servo applies the command computed one period earlier; False: the new command at once.
+
+    Returns
+    -------
+    numpy.ndarray, shape (29,)
+    """
     compliance = HandCompliance() if compliance is None else compliance
     return pack(
         PARAMETER_LAYOUT,
