@@ -101,6 +101,15 @@ _EPS_T = 1e-9  # s, tolerance when comparing the master's time grid with sample 
 class StiffnessMeasurementError(TeaCosimError, RuntimeError):
     """A stiffness measurement gave no usable result.
 
+    Parameters
+    ----------
+    message : str
+        What went wrong, for the reader.
+    reason : str
+        Kept as the ``reason`` attribute.
+    record : tea_cosim.cosim.TrialRecord, optional
+        Kept as the ``record`` attribute.
+
     Attributes
     ----------
     reason : str
@@ -229,6 +238,23 @@ class ForceLimitedLift(Reference):
         self.held_lift = None
 
     def at(self, t, state):
+        """Log a sample if ``t`` is a sample instant, then the reference and its rate at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time since the start of the measurement (s).
+        state : tea_cosim.robot.ArmState
+            The arm at ``t``: its measured Fz and joint-pose z are what is logged and what the force limit
+            watches.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            Shapes (3,) and (3,): the reference (y, z, theta_x) = (0, z, 0) (m, m, rad) and its rate; z is 0
+            before the lift, the minimum-jerk ramp to ``procedure.lift`` during it, and ``held_lift`` once the
+            force limit has tripped.
+        """
         p = self.procedure
         fz = float(state.measured_wrench[1])
         if self.taken < self._instants.size and t >= self._instants[self.taken] - _EPS_T:
