@@ -56,7 +56,24 @@ def write_atomic(path, data):
 
 
 def notebook_paths(folder=None):
-    """The numbered notebooks of the study, in order."""
+    """The numbered notebooks of the study, in order.
+
+    Parameters
+    ----------
+    folder : path-like, optional
+        Where to look for ``NN_*.ipynb`` files (two digits, an underscore); default the checkout's
+        ``notebooks/`` folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Sorted by name.
+
+    Raises
+    ------
+    TeaCosimError
+        If the folder holds no numbered notebook.
+    """
     folder = Path(folder or _repo_root() / "notebooks")
     paths = sorted(folder.glob("[0-9][0-9]_*.ipynb"))
     if not paths:
@@ -127,7 +144,20 @@ def _run_benchmark(script, log):
 
 
 def summary_table(summary):
-    """Our headline numbers beside the paper's, as lines of text."""
+    """Our headline numbers beside the paper's, as lines of text.
+
+    Parameters
+    ----------
+    summary : dict
+        A study summary as :func:`run_study` returns it (and writes to ``summary.json``); the sections it
+        reads (``motion_time_law``, ``table_ii``, ``stiffness_measurement``, ``experiment``, ``benchmarks``)
+        are each optional, and a missing one gives no row.
+
+    Returns
+    -------
+    list of str
+        A header line, then one line per quantity: name, our value, the paper's.
+    """
     lines = [f"{'quantity':<50}{'ours (simulated)':<30}paper"]
 
     def row(name, ours, theirs):
