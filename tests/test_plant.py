@@ -211,8 +211,8 @@ def _rss_mb():
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-def test_thousand_reset_and_run_cycles_do_not_grow(plant):
-    tmp_before = set(os.listdir(tempfile.gettempdir()))
+def test_thousand_reset_and_run_cycles_do_not_grow(plant, tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # private: other programs share the usual one
     t = np.linspace(0, 0.5, 51)
     for _ in range(50):  # warm up allocators
         plant.run(t, 0 * t, 0.01 * t, 0.3 * t)
@@ -222,19 +222,20 @@ def test_thousand_reset_and_run_cycles_do_not_grow(plant):
         plant.run(t, 0 * t, 0.01 * t, 0.3 * t)
     gc.collect()
     assert _rss_mb() - before < 5.0
-    assert {n for n in set(os.listdir(tempfile.gettempdir())) - tmp_before if n.startswith("tea_")} == set()
+    assert os.listdir(tmp_path) == []
 
 
-def test_plants_clean_up_their_extracted_files():
-    tmp_before = set(os.listdir(tempfile.gettempdir()))
+def test_plants_clean_up_their_extracted_files(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     for _ in range(20):
         with Plant() as p:
             p.reset()
             p.step(0.01, 0.0, 0.0, 0.0)
     p2 = Plant()
+    assert len(os.listdir(tmp_path)) == 1  # the extracted FMU
     del p2
     gc.collect()
-    assert {n for n in set(os.listdir(tempfile.gettempdir())) - tmp_before if n.startswith("tea_")} == set()
+    assert os.listdir(tmp_path) == []
 
 
 def test_signal_map_with_an_unknown_variable_is_refused():
