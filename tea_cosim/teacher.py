@@ -100,7 +100,20 @@ class TeacherModel:
 
 @dataclass(frozen=True)
 class Person:
-    """One teacher's own multipliers and coordination gain."""
+    """One teacher's own multipliers and coordination gain.
+
+    Parameters
+    ----------
+    name : str
+        The teacher's name (``"teacher1"``, ...), recorded in each demonstration's metadata.
+    rotation_gain : float
+        Multiplier of the model's turning rate for this person (log-normal about 1, ``person_scatter``).
+    pull_gain : float
+        Multiplier of the model's pull force rate for this person (log-normal about 1, ``person_scatter``).
+    coordination : float
+        Coordination gain ``g`` of the sideways motion ``y = -g L theta / 2`` (about 1,
+        ``coordination_scatter``).
+    """
 
     name: str
     rotation_gain: float
@@ -110,7 +123,22 @@ class Person:
 
 @dataclass
 class DemonstrationSet:
-    """Demonstrations for learning (low and high stiffness) and held out at intermediate stiffness."""
+    """Demonstrations for learning (low and high stiffness) and held out at intermediate stiffness.
+
+    Parameters
+    ----------
+    low, high : list of Demonstration
+        The low- and high-stiffness groups the primitives are learned from.
+    heldout : list of Demonstration
+        Demonstrations kept out of learning, for evaluation.
+    k_ranges : dict of str to (float, float)
+        Stiffness band (N/m) of each group as it was taught (``"low"``, ``"high"``, ``"heldout"``); for a set
+        read by :func:`tea_cosim.pipeline.load_demonstrations`, ``{"threshold": (t, t)}`` with the split's
+        threshold ``t``.
+    discarded : dict of str to int
+        Number of demonstrations discarded (the leaf tore or slid out) per group while teaching; empty when
+        not taught.
+    """
 
     low: list
     high: list
@@ -162,6 +190,18 @@ class SimulatedTeacher:
     def intended_motion(self, leaf, person, rng, dt=0.01):
         """The hand motion the person means to make on this leaf, up to ``model.max_time``.
 
+        Parameters
+        ----------
+        leaf : dict of str to float
+            Plant parameters of the leaf; ``branchStiffness`` (N/m) and ``petioleLength`` (m) are used, as
+            the person perceives them.
+        person : Person
+            Whose rates and coordination.
+        rng : numpy.random.Generator
+            Draws the perception errors, the trial's scatter, the onset time and the wobble.
+        dt : float
+            Sample interval of the returned motion (s).
+
         Returns
         -------
         (numpy.ndarray, numpy.ndarray)
@@ -189,9 +229,26 @@ class SimulatedTeacher:
     def demonstrate(self, cosim, leaf, person, random_state=None):
         """One demonstration on one leaf, or None when the leaf did not come off cleanly.
 
+        The robot first measures the stiffness (``measure``), then the person's intended motion is run in the
+        co-simulation until a reaction time after a plant flag; the arm's pose is resampled at 10 Hz up to
+        that time.
+
+        Parameters
+        ----------
+        cosim : tea_cosim.cosim.CoSimulation
+            Used for the measurement and the demonstration.
+        leaf : dict of str to float
+            Plant parameters of the leaf.
+        person : Person
+            Who demonstrates.
+        random_state : numpy.random.Generator or int, optional
+            Source of the measurement's, the person's and the arm's sensors' randomness.
+
         Returns
         -------
         (Demonstration or None, TrialRecord)
+            The demonstration (with the measured stiffness, and the teacher, true stiffness and detach time in
+            its metadata), None unless the outcome was a success; and the trial's record.
         """
         rng = _as_generator(random_state)
         k_measured = float(self.measure(cosim, leaf, rng))
@@ -220,6 +277,29 @@ class SimulatedTeacher:
         """``n`` clean demonstrations on leaves with branch stiffness in ``[k_low, k_high]``.
 
         The people take turns. Returns ``(demonstrations, n_discarded)``.
+
+        Parameters
+        ----------
+        cosim : tea_cosim.cosim.CoSimulation
+            The co-simulation to demonstrate through.
+        n : int
+            Number of clean demonstrations wanted, >= 1.
+        k_low, k_high : float
+            Range of the drawn leaves' branch stiffness (N/m), see :meth:`~tea_cosim.population.LeafPopulation.draw_in_range`.
+        random_state : numpy.random.Generator or int, optional
+            Source of the leaves and of the demonstrations' randomness.
+        max_attempts_per_demo : int
+            Leaves tried in a row for one demonstration before giving up.
+
+        Returns
+        -------
+        (list of Demonstration, int)
+            The demonstrations and the number discarded.
+
+        Raises
+        ------
+        TeaCosimError
+            If ``max_attempts_per_demo`` leaves in a row did not come off cleanly.
         """
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
