@@ -285,7 +285,8 @@ class SimulatedTeacher:
         n : int
             Number of clean demonstrations wanted, >= 1.
         k_low, k_high : float
-            Range of the drawn leaves' branch stiffness (N/m), see :meth:`~tea_cosim.population.LeafPopulation.draw_in_range`.
+            Range of the drawn leaves' branch stiffness (N/m), see
+            :meth:`~tea_cosim.population.LeafPopulation.draw_in_range`.
         random_state : numpy.random.Generator or int, optional
             Source of the leaves and of the demonstrations' randomness.
         max_attempts_per_demo : int
