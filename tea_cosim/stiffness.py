@@ -754,9 +754,11 @@ def averaging_error_study(cosim, stiffnesses, averaging_times, noise_scales, ran
         ``true_stiffness`` (m,), ``procedure_time`` (a,) (s, the whole measurement); ``relative_error`` and
         ``relative_standard_error`` (a, b, m, repeats), NaN where ``failed`` (a, b, m, repeats) is True;
         ``force_noise`` (b,) (N, the measured Fz's sample standard deviation at 10 Hz, averaged); and the summaries
-        ``rms_error``, ``median_abs_error``, ``bias`` (a, b) over the branches and repeats that gave a result, and
-        ``failure_rate`` (a, b), the share that did not (a short, noisy window can measure no force change on a
-        soft branch).
+        ``rms_error``, ``median_abs_error``, ``bias`` (a, b) over the branches and repeats that gave a result,
+        ``rms_error_by_branch`` (a, b, m) over the repeats of each branch, and ``failure_rate`` (a, b), the share
+        of measurements that gave none (a short, noisy window can measure no force change on a soft branch).
+        Pooled over branches, the RMS is dominated by the softest ones (the error scales as 1 / k until the force
+        limit), so per-branch curves are the steadier view of the trend.
     """
     cosim = _check_cosim(cosim)
     ks = as_finite_array(stiffnesses, "stiffnesses", ndim=1)
@@ -793,6 +795,10 @@ def averaging_error_study(cosim, stiffnesses, averaging_times, noise_scales, ran
         filled = np.where(ok, flat, 0.0)
         mean = np.where(count > 0, filled.sum(axis=2) / np.maximum(count, 1), np.nan)
         rms = np.where(count > 0, np.sqrt((filled**2).sum(axis=2) / np.maximum(count, 1)), np.nan)
+        ok_r = ~np.isnan(err)
+        count_r = ok_r.sum(axis=3)
+        rms_branch = np.where(count_r > 0, np.sqrt((np.where(ok_r, err, 0.0) ** 2).sum(axis=3)
+                                                   / np.maximum(count_r, 1)), np.nan)
         med = np.array([[np.median(np.abs(flat[a, b][ok[a, b]])) if count[a, b] else np.nan
                          for b in range(scales.size)] for a in range(times.size)])
     return {
@@ -806,6 +812,7 @@ def averaging_error_study(cosim, stiffnesses, averaging_times, noise_scales, ran
         "failed": failed,
         "force_noise": _nanmean_rows(noise.reshape(scales.size, -1)),
         "rms_error": rms,
+        "rms_error_by_branch": rms_branch,
         "median_abs_error": med,
         "bias": mean,
         "failure_rate": failed.reshape(times.size, scales.size, -1).mean(axis=2),

@@ -27,6 +27,8 @@ __all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS", "BENCHMARKS", "summ
 #: Parameters that make each notebook quick (``make study FAST=1``).
 FAST_PARAMETERS = {
     "00_plant.ipynb": {"map_points": 5},
+    "01_stiffness_measurement.ipynb": {"n_branches": 12, "averaging_times": [0.2, 1.0, 3.0],
+                                       "noise_scales": [0.0, 1.0, 4.0], "repeats": 6},
     "02_motion_time_fit.ipynb": {"n_bootstrap": 50},
     "03_probabilistic_combination.ipynb": {"n_bootstrap": 200, "regularizers": [1e-3, 1e-1, 10.0]},
 }

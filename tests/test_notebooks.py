@@ -10,6 +10,8 @@ NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 #: Small parameters that keep each notebook to a few seconds.
 FAST_PARAMETERS = {
     "00_plant.ipynb": {"map_points": 4, "rotations": [0.0, 0.8, 1.6], "stiffnesses": [100.0, 800.0]},
+    "01_stiffness_measurement.ipynb": {"n_branches": 12, "averaging_times": [0.2, 1.0, 3.0],
+                                       "noise_scales": [0.0, 1.0, 4.0], "repeats": 6},
     "02_motion_time_fit.ipynb": {"n_bootstrap": 20},
     "03_probabilistic_combination.ipynb": {"n_bootstrap": 50, "regularizers": [1e-3, 1.0]},
 }

@@ -228,6 +228,7 @@ def test_averaging_error_study_error_falls_with_time_and_rises_with_noise(cosim)
     assert s["relative_error"].shape == (2, 3, 6, 2) and s["rms_error"].shape == (2, 3)
     assert not s["failed"][1].any()          # a 1 s window always measures; 0.2 s may not (2 samples per window)
     np.testing.assert_allclose(s["failure_rate"], s["failed"].reshape(2, 3, -1).mean(axis=2))
+    np.testing.assert_allclose(s["rms_error_by_branch"][1, 1], np.sqrt(np.mean(s["relative_error"][1, 1] ** 2, axis=1)))
     np.testing.assert_allclose(s["procedure_time"], [1.4, 3.0])
     rms = s["rms_error"]
     print("rms relative error [T=0.2, T=1] x [noise 0, 1, 2]:", np.round(rms, 4).tolist())
