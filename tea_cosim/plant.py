@@ -217,6 +217,15 @@ class Plant:
         self._do_step_fn = self._fn["fmi2DoStep"]
         self._get_real_fn = self._fn["fmi2GetReal"]
         self._get_bool_fn = self._fn["fmi2GetBoolean"]
+        if internal_step is not None:
+            var = self._vars.get("internalStepSize")
+            if var is None:
+                self.close()
+                raise InputError(f"Parameter `internal_step`: {self.fmu_path.name} has no internalStepSize parameter")
+            hi = float(var.max) if var.max is not None else np.inf
+            if not (isinstance(internal_step, (int, float)) and 0 < internal_step <= hi):
+                self.close()
+                raise InputError(f"Parameter `internal_step`: must be in (0, {hi:g}] s, got {internal_step!r}")
         self._internal_step = internal_step
         self.time = 0.0
         self._initialized = False

@@ -306,10 +306,18 @@ def test_fmu_refusing_an_input_mid_run_names_the_call_and_time():
     assert info.value.__cause__.call == "fmi2SetReal"
 
 
-def test_fmu_integration_blowing_up_names_fmi2DoStep(cosim):
-    # a 1 mg branch tip on 300 N/m: sqrt(k/m) times the FMU's 0.5 ms RK4 step is far beyond its stability limit
-    with pytest.raises(CoSimulationError, match=r"at t = [0-9.]+ s in the plant FMU: fmi2DoStep failed .*became nan") as info:
-        cosim.run(HOLD, leaf={"branchMass": 1e-6}, random_state=0)
+def test_fmu_refusing_a_step_names_fmi2DoStep(cosim):
+    # a master whose clock slips: the FMU refuses a step that does not start at its own time
+    class SkewedPlant(Plant):
+        def step(self, dt, *args, **kwargs):
+            if abs(self.time - 1.0) < 1e-9:
+                self.time += 1e-3
+            return super().step(dt, *args, **kwargs)
+
+    with SkewedPlant() as skewed:
+        with pytest.raises(CoSimulationError,
+                           match=r"at t = 1 s in the plant FMU: fmi2DoStep failed with status 3 .*currentCommunicationPoint") as info:
+            CoSimulation(plant=skewed, arm=cosim.arm).run(HOLD, random_state=0)
     assert info.value.__cause__.call == "fmi2DoStep"
     assert len(info.value.record) >= 1
 

@@ -167,7 +167,7 @@ def test_unknown_parameter(plant):
 
 
 def test_negative_stiffness(plant):
-    with pytest.raises(InputError, match=r"Parameter `branchStiffness`: must be finite and within \[0.001, inf\] N/m, got -5"):
+    with pytest.raises(InputError, match=r"Parameter `branchStiffness`: must be finite and within \[0.001, 5000\] N/m, got -5"):
         plant.reset(branchStiffness=-5.0)
 
 
@@ -253,3 +253,23 @@ def test_leaf_parameters_are_the_fmu_parameters(plant):
     from tea_cosim.plant import LEAF_PARAMETERS
 
     assert set(plant.parameter_defaults) == set(LEAF_PARAMETERS)
+
+
+@pytest.mark.parametrize("corner", range(32))
+def test_every_corner_of_the_parameter_bounds_is_stable(plant, corner):
+    # the bounds keep every mode inside the RK4 step's stability region: at rest nothing happens, and a slow
+    # pull-and-turn stays finite and bounded
+    bounds = {"branchStiffness": (1e-3, 5000.0), "branchMass": (0.01, 1.0), "petioleAxialStiffness": (1.0, 5e4),
+              "petioleAxialDamping": (0.0, 50.0), "gripSlipViscosity": (10.0, 1000.0)}
+    leaf = {name: pair[(corner >> i) & 1] for i, (name, pair) in enumerate(bounds.items())}
+    leaf["branchLateralStiffness"] = leaf["branchStiffness"]
+    t = np.arange(0, 1.0, 0.01)
+    rest = plant.run(t, 0 * t, 0 * t, 0 * t, **leaf)
+    assert not (rest["detached"].any() or rest["torn"].any() or rest["pulledOut"].any())
+    pull = plant.run(t, -0.0005 * t, 0.001 * t, 0.05 * t, gripNormalForce=5.0, **leaf)
+    assert np.all(np.isfinite(pull["Fz"])) and np.max(np.abs(pull["Fz"])) < 10.0
+
+
+def test_internal_step_beyond_the_stable_default_is_refused():
+    with pytest.raises(InputError, match=r"Parameter `internal_step`: must be in \(0, 0.0005\] s, got 0.05"):
+        Plant(internal_step=0.05)

@@ -1,20 +1,22 @@
 within TeaPlucking;
 model LeafOnBranch "A tea leaf gripped near its petiole, on a compliant branch, driven by the hand's displacement"
   // ---- leaf and branch properties (each trial sets its own) ----
-  parameter TeaPlucking.SI.TranslationalSpringConstant branchStiffness(final min=1e-3) = 300 "Branch stiffness k at the node: vertical force per unit of lift (tens to about a thousand N/m)";
-  parameter TeaPlucking.SI.TranslationalSpringConstant branchLateralStiffness(final min=1e-3) = 300 "Lateral stiffness of the branch at the node";
-  parameter TeaPlucking.SI.Mass branchMass(final min=1e-6) = 0.03 "Effective moving mass of the branch tip";
+  // The upper bounds on stiffness and damping and the lower ones on mass and slip viscosity keep every mode
+  // within the stability region of the FMU's 0.5 ms Runge-Kutta step (omega h < 2.8); see the build.
+  parameter TeaPlucking.SI.TranslationalSpringConstant branchStiffness(final min=1e-3, final max=5000) = 300 "Branch stiffness k at the node: vertical force per unit of lift (tens to about a thousand N/m)";
+  parameter TeaPlucking.SI.TranslationalSpringConstant branchLateralStiffness(final min=1e-3, final max=5000) = 300 "Lateral stiffness of the branch at the node";
+  parameter TeaPlucking.SI.Mass branchMass(final min=0.01, final max=1) = 0.03 "Effective moving mass of the branch tip";
   parameter TeaPlucking.SI.TranslationalDampingConstant branchDamping(final min=0) = 1 "Damping of the branch node";
   parameter TeaPlucking.SI.Length petioleLength(final min=1e-3) = 0.025 "Free length from the petiole base to the grip point";
-  parameter TeaPlucking.SI.TranslationalSpringConstant petioleAxialStiffness(final min=1) = 3e4 "Axial stiffness of petiole and leaf base";
-  parameter TeaPlucking.SI.TranslationalDampingConstant petioleAxialDamping(final min=0) = 20 "Axial material damping of the petiole";
+  parameter TeaPlucking.SI.TranslationalSpringConstant petioleAxialStiffness(final min=1, final max=5e4) = 3e4 "Axial stiffness of petiole and leaf base";
+  parameter TeaPlucking.SI.TranslationalDampingConstant petioleAxialDamping(final min=0, final max=50) = 20 "Axial material damping of the petiole";
   parameter TeaPlucking.SI.BendingStiffness petioleBendingStiffness(final min=1e-9) = 2.5e-5 "Bending stiffness EI of the petiole";
   parameter TeaPlucking.SI.Force petioleTensileStrength(final min=1e-3) = 6 "Pull that breaks the petiole without bending";
   parameter TeaPlucking.SI.Torque petioleBendingStrength(final min=1e-6) = 2.0e-3 "Base moment that breaks the petiole without pull";
   parameter TeaPlucking.SI.Time petioleFractureTime(final min=1e-3) = 0.3 "Time constant of petiole damage growth";
   parameter TeaPlucking.SI.Force gripNormalForce(final min=0) = 10 "Total pinch force of the fingers on the leaf";
   parameter TeaPlucking.SI.DimensionlessRatio gripFriction(final min=0) = 0.5 "Friction coefficient between finger pads and leaf";
-  parameter TeaPlucking.SI.TranslationalDampingConstant gripSlipViscosity(final min=1) = 10 "Extra force per slip speed beyond static friction";
+  parameter TeaPlucking.SI.TranslationalDampingConstant gripSlipViscosity(final min=10, final max=1000) = 10 "Extra force per slip speed beyond static friction";
   parameter TeaPlucking.SI.Length gripLength(final min=1e-4) = 0.012 "Length of leaf held between the fingers";
   parameter TeaPlucking.SI.Force bladeTearStrength(final min=1e-3) = 0.12 "Lateral load the blade carries at the fingers without tearing";
   parameter TeaPlucking.SI.Time bladeTearTime(final min=1e-3) = 0.15 "Time constant of tear damage growth";

@@ -114,7 +114,7 @@ def source_hash(source_dir=None):
 #: Version of the translation (flattening, explicit solve, code layout). Bump it when a change to the build's
 #: Python code changes the generated FMU: the stamp then marks older FMUs stale. Edits that cannot change the
 #: output (documentation) leave it alone, so they do not make the committed FMU stale.
-BUILD_FORMAT_VERSION = "1"
+BUILD_FORMAT_VERSION = "2"
 
 
 def _layer_hash():
@@ -235,7 +235,8 @@ def _model_description(model, guid, source_digest, source_files):
         else:
             variables.append((_scalar(a.name, vr["alg0"] + i, a.description, causality, "continuous",
                                       "calculated", _real(a, None, with_bounds=False)), a.is_output))
-    step_var = type("V", (), {"quantity": "Time", "unit": "s", "min": 1e-7, "max": 0.1})()
+    # larger steps than the default leave the RK4 stability region at the corners of the parameter bounds
+    step_var = type("V", (), {"quantity": "Time", "unit": "s", "min": 1e-6, "max": INTERNAL_STEP_DEFAULT})()
     variables.append((_scalar("internalStepSize", vr["step"],
                               "Fixed step of the FMU's internal Runge-Kutta integrator (not a Modelica variable)",
                               "parameter", "fixed", "exact", _real(step_var, INTERNAL_STEP_DEFAULT)), False))

@@ -1,8 +1,8 @@
 within TeaPlucking.Components;
 model BranchTip "The branch node carrying the petiole: a point mass on the branch's vertical and lateral springs"
-  parameter TeaPlucking.SI.TranslationalSpringConstant stiffness(final min=1e-3) = 300 "Vertical stiffness k of the branch at the node: force per unit of lift";
-  parameter TeaPlucking.SI.TranslationalSpringConstant lateralStiffness(final min=1e-3) = 300 "Lateral stiffness of the branch at the node";
-  parameter TeaPlucking.SI.Mass mass(final min=1e-6) = 0.03 "Effective moving mass of the branch tip (assumption)";
+  parameter TeaPlucking.SI.TranslationalSpringConstant stiffness(final min=1e-3, final max=5000) = 300 "Vertical stiffness k of the branch at the node: force per unit of lift";
+  parameter TeaPlucking.SI.TranslationalSpringConstant lateralStiffness(final min=1e-3, final max=5000) = 300 "Lateral stiffness of the branch at the node";
+  parameter TeaPlucking.SI.Mass mass(final min=0.01, final max=1) = 0.03 "Effective moving mass of the branch tip (assumption)";
   parameter TeaPlucking.SI.TranslationalDampingConstant damping(final min=0) = 1 "Damping of the branch against the air and the bush";
   TeaPlucking.Interfaces.Frame frame_a "Node, where the petiole base sits";
   TeaPlucking.SI.Position y(start=0, fixed=true) "Lateral displacement of the node";

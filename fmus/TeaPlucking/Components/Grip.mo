@@ -2,7 +2,7 @@ within TeaPlucking.Components;
 model Grip "Fingers pinching the leaf: rigid across, Coulomb-limited along the leaf with viscous slip, and blade tear"
   parameter TeaPlucking.SI.Force normalForce(final min=0) = 10 "Total pinch force of the fingertips on the leaf (assumption: a few newtons for a 3-finger hand)";
   parameter TeaPlucking.SI.DimensionlessRatio frictionCoefficient(final min=0) = 0.5 "Friction coefficient between finger pads and the leaf (assumption: rubber on a waxy leaf)";
-  parameter TeaPlucking.SI.TranslationalDampingConstant slipViscosity(final min=1) = 10 "Extra force per slip speed once static friction is exceeded (assumption; regularises stick-slip)";
+  parameter TeaPlucking.SI.TranslationalDampingConstant slipViscosity(final min=10, final max=1000) = 10 "Extra force per slip speed once static friction is exceeded (assumption; regularises stick-slip)";
   parameter TeaPlucking.SI.Length heldLength(final min=1e-4) = 0.012 "Length of leaf held between the fingers; slipping farther pulls it out";
   parameter TeaPlucking.SI.Force tearStrength(final min=1e-3) = 0.12 "Lateral load the blade carries at the fingers without tearing (assumption: below 2*bendingStrength/length, so that a sideways pull tears the blade before it breaks the petiole)";
   parameter TeaPlucking.SI.Time tearTime(final min=1e-3) = 0.15 "Time constant of tear damage growth under lateral overload";

@@ -1,8 +1,8 @@
 within TeaPlucking.Components;
 model Petiole "Petiole from its base on the branch node to the grip: Euler-Bernoulli beam in bending, Kelvin-Voigt spring in tension, damage fracture at the base"
   parameter TeaPlucking.SI.Length length(final min=1e-3) = 0.025 "Free length from the petiole base to the grip point";
-  parameter TeaPlucking.SI.TranslationalSpringConstant axialStiffness(final min=1) = 3e4 "Axial stiffness of petiole and leaf base (assumption: far stiffer than the branch)";
-  parameter TeaPlucking.SI.TranslationalDampingConstant axialDamping(final min=0) = 20 "Axial material damping (damps the node's fast mode)";
+  parameter TeaPlucking.SI.TranslationalSpringConstant axialStiffness(final min=1, final max=5e4) = 3e4 "Axial stiffness of petiole and leaf base (assumption: far stiffer than the branch)";
+  parameter TeaPlucking.SI.TranslationalDampingConstant axialDamping(final min=0, final max=50) = 20 "Axial material damping (damps the node's fast mode)";
   parameter TeaPlucking.SI.BendingStiffness bendingStiffness(final min=1e-9) = 2.5e-5 "Bending stiffness EI (E about 0.1 GPa, diameter about 1.5 mm)";
   parameter TeaPlucking.SI.Force tensileStrength(final min=1e-3) = 6 "Pull that breaks the petiole without bending (a few newtons)";
   parameter TeaPlucking.SI.Torque bendingStrength(final min=1e-6) = 2.0e-3 "Base moment that breaks the petiole without pull";
