@@ -670,6 +670,10 @@ def _common_ridge(primitives):
     return ridges.pop() if len(ridges) == 1 else None
 
 
+#: Activations below this are treated as zero in the product (their factor is flat to double precision).
+_NEGLIGIBLE_ACTIVATION = 1e-12
+
+
 def _gaussian_product(means, covs, alphas):
     """Product of activated Gaussians ``prod_i N(mu_i, Sigma_i)^alpha_i`` (eqs. (11)-(13)), batched.
 
@@ -691,6 +695,8 @@ def _gaussian_product(means, covs, alphas):
     ``S = a Sigma + alpha C``. Only the sum ``S`` is solved, which is far better conditioned than the
     regularised, nearly singular ``Sigma_i``; a factor with ``alpha = 0`` is skipped exactly (``p^0 = 1``).
     """
+    # an activation this small contributes nothing at double precision, but C / a would overflow: drop it
+    alphas = np.where(np.asarray(alphas, dtype=float) < _NEGLIGIBLE_ACTIVATION, 0.0, alphas)
     m = means[0].copy()
     C = covs[0].copy()
     a = np.array(alphas[0], dtype=float)

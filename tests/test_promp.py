@@ -539,3 +539,14 @@ class TestContextual:
             cp.condition(0.0)
         with pytest.raises(InputError, match=r"Parameter `context`: expected a single number"):
             cp.condition([1.0, 2.0])
+
+
+def test_a_negligible_activation_is_flat_not_an_overflow():
+    # found by hypothesis: an activation near the smallest double made C / a overflow to NaN
+    rng = np.random.default_rng(3)
+    a, b = random_promp(rng, n_basis=3, n_dofs=2), random_promp(rng, n_basis=3, n_dofs=2)
+    for order in ((a, b), (b, a)):
+        alphas = (1.0, 5e-324) if order[0] is a else (5e-324, 1.0)
+        c = combine(list(order), alphas)
+        np.testing.assert_allclose(c.weight_mean, a.weight_mean, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(c.weight_cov, a.weight_cov, rtol=1e-12, atol=1e-12)
