@@ -308,7 +308,8 @@ class CoSimulation:
         leaf : dict, optional
             Plant parameters for the trial (the FMU's defaults for the rest).
         random_state : numpy.random.Generator or int, optional
-            Source of the arm's sensor bias and noise.
+            Source of the arm's sensor bias and noise; None means seed 0, so that a run is reproducible
+            unless asked otherwise.
         stop : StopCondition, optional
 
         Returns
@@ -325,7 +326,8 @@ class CoSimulation:
         stop = StopCondition() if stop is None else stop
         leaf = dict(leaf or {})
         R, m, h = self.robot_period, self.substeps, self.robot_period / self.substeps
-        n_periods = int(math.ceil((reference.duration + stop.hold) / R - 1e-9))
+        # at least one period, so that even an empty motion with no hold is stepped and recorded once
+        n_periods = max(1, int(math.ceil((reference.duration + stop.hold) / R - 1e-9)))
         times = np.arange(n_periods + 1) * R
         sampled = reference.sample(times)
         cols = self._columns()

@@ -127,7 +127,7 @@ def write_example_data(directory=EXAMPLE_DATA, seed=1, n_low=4, n_high=4):
     """
     from .demos import write_csv
 
-    demos = teach_default_set(random_state=seed, n_low=n_low, n_high=n_high, n_heldout=1)
+    demos = teach_default_set(random_state=seed, n_low=n_low, n_high=n_high, n_heldout=0)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = []

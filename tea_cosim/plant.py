@@ -428,7 +428,10 @@ class Plant:
         var = self._vars.get(name)
         if var is None:
             raise InputError(f"Parameter `name`: {self.fmu_path.name} has no variable {name!r}")
-        return var.unit or var.declaredType.unit if var.declaredType is not None else (var.unit or "1")
+        if var.unit:
+            return var.unit
+        declared = getattr(var.declaredType, "unit", None) if var.declaredType is not None else None
+        return declared or "1"
 
     def close(self):
         """Free the FMU instance and delete its extracted files (also done when the object is collected)."""

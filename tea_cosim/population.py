@@ -146,15 +146,14 @@ class LeafPopulation:
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
         rng = _as_generator(random_state)
-        if maturity is None:
-            m = rng.beta(self.maturity_a, self.maturity_b, size=n)
-        else:
+        if maturity is not None:
             m = np.asarray(maturity, dtype=float)
             if m.shape != (n,) or not np.all((m >= 0) & (m <= 1)):
                 raise InputError(f"Parameter `maturity`: expected {n} values in [0, 1], got {maturity!r}")
-        # a fixed draw order per leaf keeps each leaf's properties independent of n
+        # each leaf draws all its numbers in a fixed order, so the first leaves do not depend on n
         leaves = []
-        for mi in m:
+        for i in range(n):
+            mi = rng.beta(self.maturity_a, self.maturity_b) if maturity is None else m[i]
             z = rng.standard_normal(len(self.ranges) + 2)
             u = rng.random(2)
             k = self.k_min * (self.k_max / self.k_min) ** mi * np.exp(self.k_scatter * z[0])
@@ -194,6 +193,8 @@ class LeafPopulation:
             If the bounds are invalid, or fewer than ``n`` leaves fell in the range within ``max_tries``
             draws.
         """
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
         if not (0 < k_low < k_high):
             raise InputError(f"Parameter `k_low`: need 0 < k_low < k_high, got {k_low}, {k_high}")
         rng = _as_generator(random_state)

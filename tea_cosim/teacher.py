@@ -355,6 +355,9 @@ def teach_default_set(cosim=None, random_state=0, n_low=9, n_high=14, n_heldout=
     ranges = dict(DEFAULT_K_RANGES if k_ranges is None else k_ranges)
     out, discarded = {}, {}
     for group, n in (("low", n_low), ("high", n_high), ("heldout", n_heldout)):
+        if group == "heldout" and n == 0:  # a set for learning only
+            out[group], discarded[group] = [], 0
+            continue
         out[group], discarded[group] = teacher.teach(cosim, n, *ranges[group], random_state=rng)
     return DemonstrationSet(low=out["low"], high=out["high"], heldout=out["heldout"], k_ranges=ranges,
                             discarded=discarded)

@@ -80,3 +80,13 @@ def test_every_subcommand_has_help_with_an_example():
         else:
             helps = [p.format_help()]
         assert all("example" in h for h in helps), name
+
+
+def test_the_shipped_example_data_is_what_write_example_data_makes(tmp_path):
+    from tea_cosim.pipeline import write_example_data
+
+    made = write_example_data(tmp_path)
+    shipped = sorted(EXAMPLE_DATA.glob("*.csv"))
+    assert sorted(p.name for p in made) == [p.name for p in shipped]
+    for p in made:
+        assert read_csv(p) == read_csv(EXAMPLE_DATA / p.name)

@@ -74,3 +74,14 @@ def test_bad_draws():
         LeafPopulation().draw(2, random_state="seed")
     with pytest.raises(InputError, match="Parameter `branchStiffness`: must be > 0"):
         static_stiffness({"branchStiffness": -3.0})
+
+
+def test_the_first_leaves_do_not_depend_on_how_many_are_drawn():
+    few = LeafPopulation().draw(3, random_state=5)
+    many = LeafPopulation().draw(30, random_state=5)
+    assert [x.parameters for x in few] == [x.parameters for x in many[:3]]
+
+
+def test_draw_in_range_checks_its_count():
+    with pytest.raises(InputError, match="Parameter `n`: expected a whole number >= 1, got 0"):
+        LeafPopulation().draw_in_range(0, 10.0, 20.0)

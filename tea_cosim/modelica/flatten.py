@@ -164,7 +164,7 @@ def _find_class(tree, parts):
     return node
 
 
-def _collect_metadata(tree, class_parts, prefix="", out=None, inherited_prefixes=()):
+def _collect_metadata(tree, class_parts, prefix="", out=None):
     """Descriptions and prefixes of every scalar, from the unflattened tree.
 
     pymoca's flattening drops the comment and the input/output prefix of a variable declared with a
@@ -180,13 +180,13 @@ def _collect_metadata(tree, class_parts, prefix="", out=None, inherited_prefixes
         sub = _find_class(tree, type_parts)
         # a component of a model or connector class: recurse; a variable of a type: record
         if sub is not None and sub.type in ("model", "connector", "block", "record", "class"):
-            _collect_metadata(tree, type_parts, full + ".", out, tuple(sym.prefixes))
+            _collect_metadata(tree, type_parts, full + ".", out)
             continue
         out[full] = {
             "description": sym.comment or "",
             "boolean": type_parts[-1:] == ["Boolean"],
             "protected": str(getattr(sym, "visibility", "")).lower().endswith("protected"),
-            "prefixes": list(sym.prefixes) if not prefix else list(sym.prefixes),
+            "prefixes": list(sym.prefixes),
         }
     return out
 
