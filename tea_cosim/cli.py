@@ -111,20 +111,24 @@ def _learn(args):
 
 
 def _experiment(args):
-    from .experiment import make_client, run_trials, outcome_counts
+    from .experiment import make_client, outcome_table, run_trials, write_results
 
     _, model, origin = _model(args)
-    client = make_client(address=args.scheduler, n_workers=args.workers) if (args.workers or args.scheduler) else None
+    client = None
+    if args.scheduler or args.workers > 0:
+        client = make_client(address=args.scheduler, n_workers=max(args.workers, 1))
     try:
         table = run_trials(model, args.trials, seed=args.seed, client=client, progress=args.progress)
     finally:
         if client is not None:
             client.close()
     if args.out:
-        from .experiment import write_results
-
-        write_results(table, args.out, config={"trials": args.trials, "seed": args.seed, "model": origin})
-    print(outcome_counts(table).to_string())
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        meta = dict(table.attrs.get("config", {}), demonstrations=origin)
+        csv, sidecar = write_results(table, args.out, metadata=meta)
+        print(f"trials -> {csv} (run recorded in {sidecar})")
+    print(f"{args.trials} leaves, every strategy on each (simulated), from {origin}:")
+    print(outcome_table(table).to_string())
 
 
 def _study(args):
@@ -209,7 +213,8 @@ def build_parser():
     e = sub.add_parser("experiment", help="the plucking experiment: every strategy on the same leaves",
                        epilog="example: tea-cosim experiment --trials 20 --workers 2 --out results/trials.csv")
     e.add_argument("--trials", type=_positive_int, default=20, help="leaves (each meets every strategy)")
-    e.add_argument("--workers", type=int, default=0, help="Dask workers on this machine (0: serial)")
+    e.add_argument("--workers", type=int, default=0, choices=range(0, 65), metavar="N",
+                   help="Dask workers on this machine (0: serial)")
     e.add_argument("--scheduler", default=None, help="address of a Dask scheduler, e.g. tcp://host:8786")
     e.add_argument("--out", default=None, help="CSV file for the trial table (a .json beside it records the run)")
     e.add_argument("--demos", default=None, help="learn from this folder of CSV demonstrations instead")

@@ -90,3 +90,17 @@ def test_the_shipped_example_data_is_what_write_example_data_makes(tmp_path):
     assert sorted(p.name for p in made) == [p.name for p in shipped]
     for p in made:
         assert read_csv(p) == read_csv(EXAMPLE_DATA / p.name)
+
+
+def test_experiment_prints_counts_and_writes_its_table(tmp_path, capsys):
+    out = tmp_path / "runs" / "trials.csv"
+    assert main(["experiment", "--trials", "2", "--seed", "1", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "probabilistic" in text and "success" in text
+    assert out.is_file() and out.with_suffix(".json").is_file()
+
+
+def test_experiment_with_a_scheduler_that_does_not_answer():
+    proc = run("experiment", "--trials", "1", "--scheduler", "tcp://127.0.0.1:9")
+    assert proc.returncode == 1
+    assert "no Dask scheduler answered at tcp://127.0.0.1:9" in proc.stderr
