@@ -14,6 +14,9 @@ FAST_PARAMETERS = {
                                        "noise_scales": [0.0, 1.0, 4.0], "repeats": 6},
     "02_motion_time_fit.ipynb": {"n_bootstrap": 20},
     "03_probabilistic_combination.ipynb": {"n_bootstrap": 50, "regularizers": [1e-3, 1.0]},
+    "04_plucking_experiment.ipynb": {"n_monte_carlo": 24, "n_workers": 0, "sensitivity_leaves": 3,
+                                     "sensitivity_levels": {"sensor_noise": [0.0, 3.0], "grip_force": [6.0],
+                                                            "teacher_variability": [2.0], "step": [0.02]}},
 }
 
 
