@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._atomic import atomic_write
 from ._validation import as_finite_array, check_positive
 from .errors import InputError
 
@@ -215,25 +216,6 @@ class Demonstration:
 
 
 # ----------------------------------------------------------------------------------------------- files
-def _atomic_write(path, write, mode):
-    """Write through ``write(handle)`` into a temporary file beside ``path``, then rename it into place."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InputError(f"Parameter `path`: folder {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode, **({"encoding": "utf-8", "newline": "\n"} if "b" not in mode else {})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def _format_value(value):
     return repr(value) if isinstance(value, float) else str(value)
 
@@ -279,7 +261,7 @@ def write_csv(demo, path):
     lines.append(",".join(CSV_HEADER))
     data = np.column_stack([demo.time, demo.y, demo.z, demo.theta_x]).tolist()
     lines += [",".join(repr(v) for v in row) for row in data]  # repr: shortest exact round trip
-    return _atomic_write(path, lambda fh: fh.write("\n".join(lines) + "\n"), "w")
+    return atomic_write(path, lambda fh: fh.write("\n".join(lines) + "\n"), "w")
 
 
 def read_csv(path):
@@ -396,7 +378,7 @@ def write_npz(demo, path):
         "stiffness": np.array(demo.stiffness),
         "metadata_json": np.array(json.dumps(demo.metadata)),
     }
-    return _atomic_write(path, lambda fh: np.savez(fh, **arrays), "wb")
+    return atomic_write(path, lambda fh: np.savez(fh, **arrays), "wb")
 
 
 def read_npz(path):

@@ -19,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from ._atomic import write_atomic
 from .errors import TeaCosimError
 from .notebook import REPORT_MIME
 
@@ -42,22 +43,6 @@ BENCHMARKS = ("bench_plant.py", "bench_cosim.py", "bench_promp.py", "bench_robot
 
 def _repo_root():
     return Path(__file__).resolve().parents[1]
-
-
-def write_atomic(path, data):
-    """Write ``data`` (str or bytes) to ``path`` through a temporary file in the same folder."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode("utf-8") if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def notebook_paths(folder=None):
