@@ -22,7 +22,7 @@ from ._validation import as_finite_array, check_positive
 from .demos import SAMPLE_RATE_HZ, Demonstration
 from .errors import InputError
 from .promp import ContextualProMP, ProMP, combine, mean_combination, pad_to_length, shift_to_origin
-from .timing import ExtrapolationWarning, activations_for, select_best
+from .timing import ExtrapolationWarning, activations_for
 
 __all__ = [
     "Motion",
@@ -136,6 +136,7 @@ class PluckingModel:
         self.padded_length = int(padded_length)
         self.contextual = contextual
         self.timing_candidates = list(timing_candidates)
+        self.timing_failures = []  # (family, message) of laws that did not converge, set by learn
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ExtrapolationWarning)  # k1, k2 lie inside the data by construction
             self.T1 = float(timing.predict(self.k1))
@@ -187,21 +188,38 @@ class PluckingModel:
                                cov_regularizer=cov_regularizer)
         k = np.array([d.stiffness for d in everyone])
         T = np.array([d.motion_time for d in everyone], dtype=float)
-        families = None if timing_family is None else [timing_family]
-        from .timing import fit_all
+        from .errors import SolverError
+        from .timing import FAMILIES, fit_timing, information_criterion
 
-        candidates = fit_all(k, T, families=families, n_bootstrap=n_bootstrap, random_state=random_state)
-        timing = select_best(k, T, families=families, criterion=timing_criterion, n_bootstrap=0) \
-            if timing_criterion != "mse" else candidates[0]
-        if timing_criterion != "mse":
-            timing = next(c for c in candidates if c.family == timing.family)
+        families = list(FAMILIES) if timing_family is None else [timing_family]
+        rng = np.random.default_rng(random_state) if not isinstance(random_state, np.random.Generator) \
+            else random_state
+        candidates, failed = [], []
+        for family in families:
+            # a family that does not converge on these data drops out of the selection instead of ending it
+            try:
+                candidates.append(fit_timing(k, T, family, n_bootstrap=n_bootstrap, random_state=rng))
+            except SolverError as exc:
+                failed.append((family, str(exc)))
+        if not candidates:
+            raise SolverError("Parameter `demonstrations`: no motion-time law converged: "
+                              + "; ".join(f"{f}: {m}" for f, m in failed))
+        candidates.sort(key=lambda c: c.mse)
+        if timing_criterion == "mse":
+            timing = candidates[0]
+        elif timing_criterion in ("aic", "bic"):
+            timing = min(candidates, key=lambda c: information_criterion(c, timing_criterion))
+        else:
+            raise InputError(f"Parameter `timing_criterion`: expected 'mse', 'aic' or 'bic', got {timing_criterion!r}")
         ctx = None
         if contextual:
             ctx = ContextualProMP.fit([shift_to_origin(d.positions) for d in everyone], k, n_basis=n_basis,
                                       width=width, ridge=ridge, cov_regularizer=cov_regularizer)
         k1 = float(np.mean([d.stiffness for d in low]))
         k2 = float(np.mean([d.stiffness for d in high]))
-        return cls(low_promp, high_promp, timing, k1, k2, length, contextual=ctx, timing_candidates=candidates)
+        model = cls(low_promp, high_promp, timing, k1, k2, length, contextual=ctx, timing_candidates=candidates)
+        model.timing_failures = failed
+        return model
 
     def motion_time(self, k):
         """Motion time T(k) in whole steps (at least 2)."""

@@ -244,6 +244,14 @@ class TimingModel:
             object.__setattr__(self, "ci", types.MappingProxyType(
                 {p: tuple(float(v) for v in self.ci[p]) for p in fam.params}))
 
+    def __reduce__(self):
+        # the read-only mapping proxies do not pickle; rebuild from plain dicts (so plain pickle works too)
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields["coefficients"] = dict(self.coefficients)
+        if self.ci is not None:
+            fields["ci"] = {k: tuple(v) for k, v in self.ci.items()}
+        return (_rebuild_timing_model, (fields,))
+
     @property
     def params(self):
         """Coefficient values in the family's order, shape (n_params,)."""
@@ -320,6 +328,10 @@ PAPER_LAW = TimingModel("binomial_power", {"a": 14.3, "b": 0.275, "c": -18.6})
 
 
 # ----------------------------------------------------------------------------------------------- fitting
+def _rebuild_timing_model(fields):
+    return TimingModel(**fields)
+
+
 def _as_generator(random_state):
     if isinstance(random_state, np.random.Generator):
         return random_state

@@ -141,3 +141,28 @@ def test_too_few_demonstrations(demo_set):
 def test_a_non_model_is_refused():
     with pytest.raises(InputError, match="Parameter `model`: expected a PluckingModel"):
         generate(object(), 100.0)
+
+
+def test_the_model_pickles_with_plain_pickle(model):
+    import pickle
+
+    again = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(generate(again, 250.0).positions, generate(model, 250.0).positions)
+    assert again.timing.formula == model.timing.formula
+
+
+def test_a_law_that_does_not_converge_drops_out(demo_set, monkeypatch):
+    import tea_cosim.timing as timing
+    from tea_cosim.errors import SolverError
+
+    real = timing.fit_timing
+
+    def flaky(k, T, family, **kw):
+        if family == "binomial_power":
+            raise SolverError("fit_timing: family 'binomial_power' did not converge")
+        return real(k, T, family, **kw)
+
+    monkeypatch.setattr(timing, "fit_timing", flaky)
+    m = PluckingModel.learn(demo_set.low, demo_set.high, n_bootstrap=0, random_state=0)
+    assert m.timing.family != "binomial_power"
+    assert [f for f, _ in m.timing_failures] == ["binomial_power"]
