@@ -28,8 +28,6 @@ All numbers are simulated: the population, the teachers, the sensors and the pla
 
 import json
 import math
-import os
-import tempfile
 import threading
 import time
 from dataclasses import asdict, dataclass, field
@@ -37,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._atomic import write_atomic
 from .cosim import CoSimulation, CoSimulationError, StopCondition
 from .errors import InputError, TeaCosimError
 from .motion import PluckingModel, Strategy, get_strategy
@@ -638,21 +637,6 @@ def make_client(address=None, n_workers=2, timeout=5.0):
 
 
 # ------------------------------------------------------------------------------------------- results file
-def _atomic_write_text(path, text):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_results(table, path, metadata=None):
     """Write a trial table as CSV with its configuration and seeds in a JSON sidecar, each file atomically.
 
@@ -684,8 +668,8 @@ def write_results(table, path, metadata=None):
     meta["columns"] = {c: str(t) for c, t in table.dtypes.items()}
     sidecar = path.with_suffix(".json")
     text = table.to_csv(index=False)  # built in memory first: a failing conversion touches no file
-    _atomic_write_text(sidecar, json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n")
-    _atomic_write_text(path, text)
+    write_atomic(sidecar, json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n")
+    write_atomic(path, text)
     return path, sidecar
 
 

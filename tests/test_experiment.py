@@ -235,7 +235,9 @@ def test_failed_write_leaves_the_previous_file(table, tmp_path, monkeypatch):
     def broken_fsync(fd):
         raise OSError("disk full")
 
-    monkeypatch.setattr(ex.os, "fsync", broken_fsync)  # fails after the data went to the temporary file
+    import tea_cosim._atomic as atomic
+
+    monkeypatch.setattr(atomic.os, "fsync", broken_fsync)  # fails after the data went to the temporary file
     with pytest.raises(OSError, match="disk full"):
         ex.write_results(table.head(4), path)
     assert (path.read_bytes(), path.with_suffix(".json").read_bytes()) == before
