@@ -168,9 +168,15 @@ def summary_table(summary):
         row("stiffness: median |error|", f"{100 * st.get('median_abs_error', float('nan')):.1f} %", "(not reported)")
     ex = summary.get("experiment")
     if ex:
-        for s, c in ex.get("counts", {}).items():
-            row(f"experiment {s} (S/P/F of {ex.get('n_trials', '?')})", " / ".join(str(v) for v in c.values()),
-                "(counts not in the text)")
+        from .paper import QUALITATIVE_FIG8
+
+        for strategy, c in ex.get("counts_20", {}).items():
+            counts = " / ".join(str(c.get(o, 0)) for o in ("success", "partial", "failure"))
+            row(f"{ex.get('n_trials', '?')} trials: {strategy} (S / P / F)", counts,
+                QUALITATIVE_FIG8.get(strategy, "")[:60])
+        for strategy, r in ex.get("rates_mc", {}).items():
+            rates = " / ".join(f"{100 * r.get(o, 0):.1f}" for o in ("success", "partial", "failure"))
+            row(f"{ex.get('n_monte_carlo', '?')} leaves: {strategy} (S / P / F %)", rates, "")
     for name, b in summary.get("benchmarks", {}).items():
         key = "real_time_factor" if "real_time_factor" in b else ("ratio" if "ratio" in b else None)
         if key:
