@@ -5,6 +5,9 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 FAST   ?= 0
+# optional notebook parameters: make study SEED=3 TRIALS=50
+SEED   ?=
+TRIALS ?=
 
 .PHONY: all setup browser test study fmu fmu-check lock bench lab clean
 
@@ -30,7 +33,7 @@ test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
 
 study: $(STAMP)
-	$(BIN)/tea-cosim study --fast $(FAST)
+	$(BIN)/tea-cosim study --fast $(FAST) $(if $(SEED),--set seed=$(SEED)) $(if $(TRIALS),--set n_trials=$(TRIALS))
 
 fmu: $(STAMP)
 	$(BIN)/tea-cosim fmu build

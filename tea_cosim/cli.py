@@ -134,7 +134,18 @@ def _experiment(args):
 def _study(args):
     from .study import run_study
 
-    run_study(out_dir=args.out, fast=bool(args.fast), benchmarks=not args.no_benchmarks)
+    import ast
+
+    overrides = {}
+    for item in args.set or []:
+        name, sep, text = item.partition("=")
+        if not sep or not name.isidentifier():
+            raise TeaCosimError(f"Parameter `--set`: expected NAME=VALUE, got {item!r}")
+        try:
+            overrides[name] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            overrides[name] = text  # a plain word is a string
+    run_study(out_dir=args.out, fast=bool(args.fast), benchmarks=not args.no_benchmarks, parameters=overrides)
 
 
 def _positive_float(text):
@@ -223,10 +234,12 @@ def build_parser():
     e.set_defaults(func=_experiment)
 
     s = sub.add_parser("study", help="execute every notebook with papermill into results/",
-                       epilog="example: tea-cosim study --fast 1")
+                       epilog="example: tea-cosim study --fast 1 --set seed=3 --set n_trials=50")
     s.add_argument("--fast", type=int, choices=(0, 1), default=0, help="small parameters for a quick run")
     s.add_argument("--out", default=None, help="output folder (default results/)")
     s.add_argument("--no-benchmarks", action="store_true", help="skip the benchmarks")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a notebook parameter for every notebook that declares it, e.g. --set seed=3 --set n_trials=50")
     s.set_defaults(func=_study)
     return parser
 

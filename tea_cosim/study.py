@@ -214,7 +214,17 @@ def _index_html(summary, entries):
     return "\n".join(parts)
 
 
-def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=print):
+def _parameters_for(path, fast, overrides):
+    """The fast parameters (if asked) and the overrides that this notebook declares in its parameters cell."""
+    import papermill
+
+    params = dict(FAST_PARAMETERS.get(path.name, {})) if fast else {}
+    declared = papermill.inspect_notebook(str(path))
+    params.update({k: v for k, v in (overrides or {}).items() if k in declared})
+    return params
+
+
+def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=print, parameters=None):
     """Execute the study into ``out_dir``.
 
     Parameters
@@ -229,12 +239,23 @@ def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=pri
         Also run :data:`BENCHMARKS` and record their numbers.
     log : callable
         Receives progress lines.
+    parameters : dict, optional
+        Notebook parameters to set (for instance ``{"seed": 3, "n_trials": 50}``), given to every notebook
+        whose parameters cell declares them; they take precedence over the fast ones.
 
     Returns
     -------
     dict
         The summary (also written to ``summary.json``).
     """
+    known = set()
+    for path in [Path(p) for p in (notebooks or notebook_paths())]:
+        import papermill
+
+        known |= set(papermill.inspect_notebook(str(path)))
+    unknown = sorted(set(parameters or {}) - known)
+    if unknown:
+        raise TeaCosimError(f"Parameter `parameters`: no notebook declares {unknown}; known: {sorted(known)}")
     out_dir = Path(out_dir or _repo_root() / "results")
     out_dir.mkdir(parents=True, exist_ok=True)
     fig_dir = out_dir / "figures"
@@ -242,7 +263,7 @@ def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=pri
     entries = []
     start_all = time.perf_counter()
     for path in [Path(p) for p in (notebooks or notebook_paths())]:
-        params = FAST_PARAMETERS.get(path.name, {}) if fast else {}
+        params = _parameters_for(path, fast, parameters)
         start = time.perf_counter()
         executed = _execute(path, out_dir, params)
         nb, figures, reports = _harvest(executed, fig_dir)

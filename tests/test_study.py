@@ -68,3 +68,18 @@ def test_write_atomic_keeps_the_old_file_on_failure(tmp_path):
         write_atomic(target, Boom())
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_parameters_pass_through_to_the_notebooks_that_declare_them(tmp_path):
+    first = [p for p in notebook_paths() if p.name.startswith("00_")]
+    summary = run_study(out_dir=tmp_path, fast=True, notebooks=first, benchmarks=False, log=lambda s: None,
+                        parameters={"map_points": 3})
+    assert summary["notebooks"]["00_plant.ipynb"]["parameters"]["map_points"] == 3
+
+
+def test_a_parameter_no_notebook_declares_is_refused(tmp_path):
+    from tea_cosim.errors import TeaCosimError
+
+    first = [p for p in notebook_paths() if p.name.startswith("00_")]
+    with pytest.raises(TeaCosimError, match=r"Parameter `parameters`: no notebook declares \['n_leafs'\]"):
+        run_study(out_dir=tmp_path, notebooks=first, benchmarks=False, parameters={"n_leafs": 3})
