@@ -11,6 +11,10 @@ draw. The factors:
 ``teacher_variability``  scale on the teachers' ``person_scatter`` and ``trial_scatter``
                          (:class:`~tea_cosim.teacher.TeacherModel`): the demonstrations are taught again and the
                          model learned again for each value
+``teacher_pull_exponent``  how the teachers' felt pull rate scales with k
+                         (:attr:`~tea_cosim.teacher.TeacherModel.pull_force_rate_exponent`, -0.05 by default):
+                         at 1 they lift at the same speed on every branch, near 0 they pull to the same force, so
+                         the soft group's lift varies less as it grows; taught and learned again for each value
 ``step``                 the co-simulation's communication step (s)
 =======================  ===================================================================================
 
@@ -36,6 +40,7 @@ FACTORS = {
     "sensor_noise": "scale on the torque sensors' noise and bias (1 = the arm's default)",
     "grip_force": "gripper pinch force (N)",
     "teacher_variability": "scale on the teachers' person and trial scatter (1 = TeacherModel's default)",
+    "teacher_pull_exponent": "exponent of the teachers' felt pull rate in k (TeacherModel.pull_force_rate_exponent)",
     "step": "communication step (s)",
 }
 
@@ -44,6 +49,7 @@ DEFAULT_LEVELS = {
     "sensor_noise": (0.0, 1.0, 3.0),
     "grip_force": (6.0, 10.0, 16.0),
     "teacher_variability": (0.5, 1.0, 2.0),
+    "teacher_pull_exponent": (-0.05, 0.3),
     "step": (0.002, 0.01, 0.02),
 }
 
@@ -128,7 +134,10 @@ def _check_levels(factors):
             vals = tuple(float(v) for v in levels)
         except (TypeError, ValueError) as exc:
             raise InputError(f"Parameter `factors`: levels of {name!r} must be numbers, got {levels!r}") from exc
-        if not vals or not all(np.isfinite(vals)) or min(vals) < 0 or (name != "sensor_noise" and min(vals) <= 0):
+        if not vals or not all(np.isfinite(vals)):
+            raise InputError(f"Parameter `factors`: levels of {name!r} must be finite numbers, got {levels!r}")
+        # an exponent may be any finite number; the other factors are scales or physical sizes
+        if name != "teacher_pull_exponent" and (min(vals) < 0 or (name != "sensor_noise" and min(vals) <= 0)):
             raise InputError(f"Parameter `factors`: levels of {name!r} must be finite and positive, got {levels!r}")
         out[name] = vals
     return out
@@ -150,7 +159,8 @@ def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES
     Parameters
     ----------
     model : tea_cosim.motion.PluckingModel
-        The baseline model (used by every condition except ``teacher_variability``).
+        The baseline model (used by every condition except those of the teacher factors, which teach and learn
+        again).
     n_leaves : int
         Leaves per condition, each met by every strategy.
     factors : dict of str to sequence of float, optional
@@ -171,7 +181,7 @@ def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES
     alpha : float
         Significance level of the verdicts.
     learn_options : dict, optional
-        For re-learning (``teacher_variability``); by default ``{"n_bootstrap": 0, "timing_family":
+        For re-learning (``teacher_variability``, ``teacher_pull_exponent``); by default ``{"n_bootstrap": 0, "timing_family":
         model.timing.family}``: the law's confidence intervals are not needed here (the law itself does not
         depend on them), and keeping the baseline's law family isolates the teachers' effect on the primitives
         (it also avoids a failed fit of another family stopping the study).
@@ -214,9 +224,15 @@ def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES
     for factor, value, m, pop, stp in conditions:
         if m is None:
             base = TeacherModel()
-            teacher = replace(base, person_scatter=base.person_scatter * value,
-                              trial_scatter=base.trial_scatter * value)
-            _, m = teach_and_learn(teacher_seed, teacher, learn_options=learn_options)
+            if factor == "teacher_pull_exponent":
+                teacher = replace(base, pull_force_rate_exponent=value)
+            else:
+                teacher = replace(base, person_scatter=base.person_scatter * value,
+                                  trial_scatter=base.trial_scatter * value)
+            if teacher == base:
+                m = model  # the baseline's own teachers: no need to teach again
+            else:
+                _, m = teach_and_learn(teacher_seed, teacher, learn_options=learn_options)
         models.append(m)  # held, so that no id below is reused by a later model
         # a level equal to the baseline's (same model, population and machine) is not run twice
         key = (id(m), repr(pop), stp.key())

@@ -335,3 +335,14 @@ def test_link_positions_end_at_the_end_effector_and_grasp_point():
     assert many.shape == (2, 8, 3) and np.allclose(many[1], link_positions(HOME_Q + 0.1))
     with pytest.raises(InputError, match="Parameter `q`"):
         link_positions(np.zeros(5))
+
+
+def test_the_teachers_pull_scaling_is_a_factor_that_may_be_negative(model):
+    from tea_cosim.sweep import sensitivity_study
+
+    res = sensitivity_study(model, 2, factors={"teacher_pull_exponent": (-0.05, 0.3)},
+                            strategies=["probabilistic", "non_probabilistic"], seed=1)
+    labels = set(res.trials["condition"])
+    assert {"teacher_pull_exponent = -0.05", "teacher_pull_exponent = 0.3"} <= labels
+    with pytest.raises(InputError, match="levels of 'grip_force' must be finite and positive"):
+        sensitivity_study(model, 2, factors={"grip_force": (-1.0,)})
