@@ -60,7 +60,11 @@ _UNITS = {
     "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1},
     "N.m2": {"kg": 1, "m": 3, "s": -2},
+    "1/s": {"s": -1},
+    "m/s2": {"m": 1, "s": -2},
 }
+#: Unit of a state's time derivative, by the state's unit.
+_DERIVATIVE_UNITS = {"m": "m/s", "1": "1/s", "m/s": "m/s2", "rad": "rad/s"}
 
 
 class BuildError(FMUError):
@@ -114,7 +118,7 @@ def source_hash(source_dir=None):
 #: Version of the translation (flattening, explicit solve, code layout). Bump it when a change to the build's
 #: Python code changes the generated FMU: the stamp then marks older FMUs stale. Edits that cannot change the
 #: output (documentation) leave it alone, so they do not make the committed FMU stale.
-BUILD_FORMAT_VERSION = "2"
+BUILD_FORMAT_VERSION = "3"
 
 
 def _layer_hash():
@@ -129,6 +133,7 @@ def _layout(model):
     n_p, n_u, n_x, n_a = len(model.parameters), len(model.inputs), len(model.states), len(model.algebraics)
     vr = {"param0": 0, "input0": n_p, "state0": n_p + n_u, "alg0": n_p + n_u + n_x}
     vr["step"] = vr["alg0"] + n_a
+    vr["der0"] = vr["step"] + 1  # the states' derivatives, for Model Exchange
     return vr
 
 
@@ -168,6 +173,7 @@ def _model_info_h(model, guid, work, iwork):
         f"#define VR_STATE0 {vr['state0']}u",
         f"#define VR_ALG0 {vr['alg0']}u",
         f"#define VR_STEP {vr['step']}u",
+        f"#define VR_DER0 {vr['der0']}u",
         f"#define INTERNAL_STEP_START {_num(INTERNAL_STEP_DEFAULT)}",
         f"#define WORK_SIZE {max(work, 1)}",
         f"#define IWORK_SIZE {max(iwork, 1)}",
@@ -240,9 +246,21 @@ def _model_description(model, guid, source_digest, source_files):
     variables.append((_scalar("internalStepSize", vr["step"],
                               "Fixed step of the FMU's internal Runge-Kutta integrator (not a Modelica variable)",
                               "parameter", "fixed", "exact", _real(step_var, INTERNAL_STEP_DEFAULT)), False))
+    # the states' derivatives, for Model Exchange (each names its state by its 1-based index)
+    first_state = 1 + len(model.parameters) + len(model.inputs)
+    derivatives = []
+    for i, st in enumerate(model.states):
+        unit = _DERIVATIVE_UNITS.get(st.unit)
+        dvar = type("V", (), {"quantity": None, "unit": unit, "min": None, "max": None})()
+        xml = _scalar(f"der({st.name})", vr["der0"] + i, f"Time derivative of {st.name}", "local", "continuous",
+                      "calculated", _real(dvar, None, with_bounds=False)).replace(
+            "<Real", f"<Real derivative=\"{first_state + i}\"", 1)
+        variables.append((xml, False))
+        derivatives.append(len(variables))
     outputs = [k + 1 for k, (_, out) in enumerate(variables) if out]
     units_used = sorted({v.unit for v in model.parameters + model.inputs + model.states + model.algebraics
-                         if v.unit} | {"s"})
+                         if v.unit} | {"s"} | {_DERIVATIVE_UNITS[s.unit] for s in model.states
+                                                if s.unit in _DERIVATIVE_UNITS})
     unknown = [u for u in units_used if u not in _UNITS]
     if unknown:
         raise BuildError(f"units {unknown} are not in the build's unit table; add their SI exponents")
@@ -265,6 +283,10 @@ def _model_description(model, guid, source_digest, source_files):
         "    canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"false\">\n"
         f"    <SourceFiles>\n{files}    </SourceFiles>\n"
         "  </CoSimulation>\n"
+        f"  <ModelExchange modelIdentifier=\"{MODEL_IDENTIFIER}\" completedIntegratorStepNotNeeded=\"true\"\n"
+        "    canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"false\">\n"
+        f"    <SourceFiles>\n{files}    </SourceFiles>\n"
+        "  </ModelExchange>\n"
         f"  <UnitDefinitions>\n{unit_xml}  </UnitDefinitions>\n"
         "  <DefaultExperiment startTime=\"0\" stopTime=\"10\" stepSize=\"0.01\"/>\n"
         "  <ModelVariables>\n"
@@ -273,8 +295,10 @@ def _model_description(model, guid, source_digest, source_files):
     structure = (
         "  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n"
         + "".join(f"      <Unknown index=\"{i}\"/>\n" for i in outputs)
-        + "    </Outputs>\n    <InitialUnknowns>\n"
-        + "".join(f"      <Unknown index=\"{i}\"/>\n" for i in outputs)
+        + "    </Outputs>\n    <Derivatives>\n"
+        + "".join(f"      <Unknown index=\"{i}\"/>\n" for i in derivatives)
+        + "    </Derivatives>\n    <InitialUnknowns>\n"
+        + "".join(f"      <Unknown index=\"{i}\"/>\n" for i in sorted(outputs + derivatives))
         + "    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n"
     )
     return head + body + structure

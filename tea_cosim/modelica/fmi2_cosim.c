@@ -1,11 +1,12 @@
-/* FMI 2.0 Co-Simulation layer over a model exported by tea_cosim's build.
+/* FMI 2.0 Co-Simulation and Model Exchange layer over a model exported by tea_cosim's build.
  *
  * The build generates model.c (CasADi code for rhs, algebraics, checks) and model_info.h (sizes, value
- * references, start values). This file integrates rhs with a fixed-step classical Runge-Kutta scheme inside
- * fmi2DoStep. Inputs are held over a step unless fmi2SetRealInputDerivatives gave their first derivatives,
- * in which case they are extrapolated linearly; the derivatives apply to one step only and are then cleared.
- * The model is event-free by construction (damage states instead of when-clauses), so no event handling
- * is needed.
+ * references, start values). As a Co-Simulation slave, this file integrates rhs with a fixed-step classical
+ * Runge-Kutta scheme inside fmi2DoStep. Inputs are held over a step unless fmi2SetRealInputDerivatives gave
+ * their first derivatives, in which case they are extrapolated linearly; the derivatives apply to one step only
+ * and are then cleared. As a Model Exchange model it hands rhs to the importer's integrator. The model is
+ * event-free by construction (damage states instead of when-clauses), so it has no event indicators and its
+ * event iteration ends at once.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -34,6 +35,7 @@ typedef struct {
     int alg_valid;
     double step; /* internal step size */
     int initialized;
+    int model_exchange;
     double k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], xt[N_STATES], ut[N_INPUTS];
     double work[WORK_SIZE];
     casadi_int_t iwork[IWORK_SIZE];
@@ -90,6 +92,10 @@ static double *real_slot(Instance *m, fmi2ValueReference vr) {
     if (vr < VR_ALG0) return &m->x[vr - VR_STATE0];
     if (vr < VR_STEP) { update_algebraics(m); return &m->alg[vr - VR_ALG0]; }
     if (vr == VR_STEP) return &m->step;
+    if (vr >= VR_DER0 && vr < VR_DER0 + N_STATES) {
+        eval_rhs(m, m->x, m->u, m->k1);  /* k1 doubles as the derivative buffer outside fmi2DoStep */
+        return &m->k1[vr - VR_DER0];
+    }
     return NULL;
 }
 
@@ -107,10 +113,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)location; (void)visible;
     if (!functions || !functions->allocateMemory) return NULL;
-    if (fmuType != fmi2CoSimulation) {
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "error",
-                              "fmi2Instantiate: this FMU supports Co-Simulation only");
+                              "fmi2Instantiate: unknown FMU type %d", (int)fmuType);
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
@@ -126,6 +132,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->name = (char *)functions->allocateMemory(strlen(instanceName ? instanceName : "") + 1, 1);
     if (m->name) strcpy(m->name, instanceName ? instanceName : "");
     m->logging = loggingOn;
+    m->model_exchange = fmuType == fmi2ModelExchange;
     set_start(m);
     return m;
 }
@@ -204,7 +211,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     Instance *m = (Instance *)c;
     size_t i;
     for (i = 0; i < nvr; i++) {
-        if (vr[i] >= VR_ALG0 && vr[i] != VR_STEP) {
+        if (vr[i] >= VR_ALG0 && vr[i] != VR_STEP) {  /* algebraics and derivatives are computed */
             logf_(m, fmi2Error, "error", "fmi2SetReal: value reference %u cannot be set", vr[i]);
             return fmi2Error;
         }
@@ -381,4 +388,96 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     (void)s; (void)value;
     return unsupported(c, "fmi2GetStringStatus");
+}
+
+/* ---- Model Exchange ---- */
+fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    (void)c;
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    Instance *m = (Instance *)c;
+    int j;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    for (j = 0; j < N_STATES; j++) {
+        if (!isfinite(m->x[j])) {
+            logf_(m, fmi2Error, "error", "fmi2CompletedIntegratorStep: state %s is %g at t = %g", STATE_NAMES[j],
+                  m->x[j], m->time);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    Instance *m = (Instance *)c;
+    m->time = time;
+    m->alg_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Instance *m = (Instance *)c;
+    size_t j;
+    if (nx != N_STATES) {
+        logf_(m, fmi2Error, "error", "fmi2SetContinuousStates: expected %d states, got %zu", N_STATES, nx);
+        return fmi2Error;
+    }
+    for (j = 0; j < nx; j++) {
+        if (!isfinite(x[j])) {
+            logf_(m, fmi2Error, "error", "fmi2SetContinuousStates: state %s = %g is not finite", STATE_NAMES[j], x[j]);
+            return fmi2Error;
+        }
+        m->x[j] = x[j];
+    }
+    m->alg_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    Instance *m = (Instance *)c;
+    if (nx != N_STATES) {
+        logf_(m, fmi2Error, "error", "fmi2GetContinuousStates: expected %d states, got %zu", N_STATES, nx);
+        return fmi2Error;
+    }
+    memcpy(x, m->x, sizeof m->x);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    Instance *m = (Instance *)c;
+    if (nx != N_STATES) {
+        logf_(m, fmi2Error, "error", "fmi2GetDerivatives: expected %d states, got %zu", N_STATES, nx);
+        return fmi2Error;
+    }
+    eval_rhs(m, m->x, m->u, derivatives);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    (void)eventIndicators;
+    if (ni == 0) return fmi2OK;
+    logf_((Instance *)c, fmi2Error, "error", "fmi2GetEventIndicators: the model has no event indicators, asked for %zu", ni);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    size_t j;
+    (void)c;
+    for (j = 0; j < nx; j++) x_nominal[j] = 1.0;
+    return fmi2OK;
 }
