@@ -149,7 +149,7 @@ class PluckingModel:
 
     @classmethod
     def learn(cls, low, high, n_basis=12, width=None, ridge=1e-6, cov_regularizer=1e-3, timing_family=None,
-              timing_criterion="mse", n_bootstrap=200, random_state=None, contextual=True):
+              timing_criterion="mse", n_bootstrap=200, random_state=None, contextual=True, covariance="full"):
         """Learn the model from demonstrations.
 
         Parameters
@@ -169,6 +169,8 @@ class PluckingModel:
         random_state : numpy.random.Generator or int, optional
         contextual : bool
             Also learn the contextual ProMP.
+        covariance : {"full", "per_dof", "diagonal"}
+            Structure of the two primitives' weight covariances (see :meth:`tea_cosim.promp.ProMP.fit`).
 
         Returns
         -------
@@ -183,9 +185,9 @@ class PluckingModel:
         everyone = low + high
         length = max(d.motion_time for d in everyone)
         low_promp = ProMP.fit(_prepare(low, length), n_basis=n_basis, width=width, ridge=ridge,
-                              cov_regularizer=cov_regularizer)
+                              cov_regularizer=cov_regularizer, covariance=covariance)
         high_promp = ProMP.fit(_prepare(high, length), n_basis=n_basis, width=width, ridge=ridge,
-                               cov_regularizer=cov_regularizer)
+                               cov_regularizer=cov_regularizer, covariance=covariance)
         k = np.array([d.stiffness for d in everyone])
         T = np.array([d.motion_time for d in everyone], dtype=float)
         from .errors import SolverError
@@ -514,7 +516,8 @@ def final_displacement_rmse(model, heldout, strategy, n_bootstrap=1000, random_s
     return {"rmse": rmse, "ci_low": lo, "ci_high": hi, "errors": errors, "motion_times": np.array(times)}
 
 
-def regularizer_study(low, high, heldout, values, strategy="probabilistic", n_basis=12, random_state=None):
+def regularizer_study(low, high, heldout, values, strategy="probabilistic", n_basis=12, random_state=None,
+                      covariance="full"):
     """Table II's RMSE as a function of the ProMPs' covariance regulariser.
 
     With a few demonstrations per group the learned weight covariances are rank-deficient, and the
@@ -533,16 +536,19 @@ def regularizer_study(low, high, heldout, values, strategy="probabilistic", n_ba
     random_state : numpy.random.Generator or int, optional
         Passed to :meth:`PluckingModel.learn` and :func:`final_displacement_rmse`; neither bootstraps here,
         so it does not change the result.
+    covariance : {"full", "per_dof", "diagonal"}
+        Structure of the learned weight covariances (see :meth:`tea_cosim.promp.ProMP.fit`).
 
     Returns
     -------
     list of dict
-        ``cov_regularizer`` and ``rmse`` (3,) per value.
+        ``cov_regularizer``, ``covariance`` and ``rmse`` (3,) per value.
     """
     rows = []
     for v in values:
         model = PluckingModel.learn(low, high, n_basis=n_basis, cov_regularizer=float(v), n_bootstrap=0,
-                                    random_state=random_state, contextual=get_strategy(strategy).name == "contextual")
+                                    random_state=random_state, contextual=get_strategy(strategy).name == "contextual",
+                                    covariance=covariance)
         res = final_displacement_rmse(model, heldout, strategy, n_bootstrap=None, random_state=random_state)
-        rows.append({"cov_regularizer": float(v), "rmse": res["rmse"]})
+        rows.append({"cov_regularizer": float(v), "covariance": covariance, "rmse": res["rmse"]})
     return rows

@@ -297,7 +297,7 @@ class ProMP:
 
     # --- learning
     @classmethod
-    def fit(cls, trajectories, n_basis=10, width=None, ridge=1e-6, cov_regularizer=1e-3):
+    def fit(cls, trajectories, n_basis=10, width=None, ridge=1e-6, cov_regularizer=1e-3, covariance="full"):
         """Learn a ProMP from demonstrations of equal length (eqs. (6), (7)).
 
         Each demonstration gets ridge weights ``w = (Phi^T Phi + lambda I)^-1 Phi^T tau`` (eq. (6), computed with
@@ -316,6 +316,10 @@ class ProMP:
             Ridge factor ``lambda >= 0`` of eq. (6).
         cov_regularizer : float, optional
             Relative diagonal regulariser of the weight covariance, ``> 0``.
+        covariance : {"full", "per_dof", "diagonal"}, optional
+            Structure kept of the sample covariance: all of it (cross-DoF blocks included, the default), the DoFs'
+            own blocks only, or the variances only. The paper does not say which; with few demonstrations the
+            choice moves the probabilistic combination (notebook 03).
 
         Returns
         -------
@@ -357,7 +361,16 @@ class ProMP:
         rel = check_positive(cov_regularizer, "cov_regularizer")
         W = _ridge_weights(Y, n_basis, h, ridge)
         # eq. (7): p(w) = N(mu_w, Sigma_w)
-        cov = _regularize(np.cov(W, rowvar=False).reshape(D * n_basis, D * n_basis), D, rel)
+        sample = np.cov(W, rowvar=False).reshape(D * n_basis, D * n_basis)
+        if covariance == "per_dof":
+            sample = sample * np.kron(np.eye(D), np.ones((n_basis, n_basis)))
+        elif covariance == "diagonal":
+            sample = np.diag(np.diag(sample))
+        elif covariance != "full":
+            raise InputError(
+                f"Parameter `covariance`: expected 'full', 'per_dof' or 'diagonal', got {covariance!r}"
+            )
+        cov = _regularize(sample, D, rel)
         return cls(W.mean(axis=0), cov, n_basis=n_basis, n_dofs=D, width=h, ridge=ridge, motion_time=T)
 
     # --- rendering

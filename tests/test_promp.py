@@ -550,3 +550,21 @@ def test_a_negligible_activation_is_flat_not_an_overflow():
         c = combine(list(order), alphas)
         np.testing.assert_allclose(c.weight_mean, a.weight_mean, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(c.weight_cov, a.weight_cov, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("structure", ["per_dof", "diagonal"])
+def test_covariance_structures_drop_what_they_say(structure):
+    rng = np.random.default_rng(4)
+    trajs = rng.normal(size=(6, 30, 3)).cumsum(axis=1)
+    full = ProMP.fit(trajs, n_basis=4)
+    reduced = ProMP.fit(trajs, n_basis=4, covariance=structure)
+    np.testing.assert_allclose(reduced.weight_mean, full.weight_mean)
+    C = reduced.weight_cov
+    off = C - np.diag(np.diag(C))
+    if structure == "diagonal":
+        assert np.all(off == 0)
+    else:
+        blocks = np.kron(np.eye(3), np.ones((4, 4))).astype(bool)
+        assert np.all(C[~blocks] == 0) and np.any(off[blocks] != 0)
+    with pytest.raises(InputError, match="Parameter `covariance`: expected 'full', 'per_dof' or 'diagonal'"):
+        ProMP.fit(trajs, n_basis=4, covariance="banded")
