@@ -5,14 +5,15 @@ shows as PNG and SVG, collects the numbers each notebook reports (:func:`tea_cos
 benchmarks' JSON lines into ``results/summary.json``, writes ``results/index.html`` linking it all, and
 returns a short table of our numbers beside the paper's.
 
-Every file is written to a temporary name in its folder and moved into place when complete, and the summary
-and index are written last, so an interrupted run leaves the previous results intact.
+The whole run is written into a staging folder beside ``results/`` and swapped in only when everything has
+finished, so an interrupted or failed run leaves the previous results intact (and removes its staging folder).
 """
 
 import base64
 import html
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -256,8 +257,32 @@ def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=pri
     unknown = sorted(set(parameters or {}) - known)
     if unknown:
         raise TeaCosimError(f"Parameter `parameters`: no notebook declares {unknown}; known: {sorted(known)}")
-    out_dir = Path(out_dir or _repo_root() / "results")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    final_dir = Path(out_dir or _repo_root() / "results")
+    final_dir.parent.mkdir(parents=True, exist_ok=True)
+    out_dir = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))
+    try:
+        summary = _run_into(out_dir, final_dir, fast, notebooks, benchmarks, log, parameters)
+    except BaseException:
+        shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+    _swap_in(out_dir, final_dir)
+    log(f"study written to {final_dir} in {summary['seconds']} s")
+    return summary
+
+
+def _swap_in(staging, final_dir):
+    """Replace ``final_dir`` by ``staging`` with two renames (the old results are removed afterwards)."""
+    old = None
+    if final_dir.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.previous-", dir=final_dir.parent))
+        os.rmdir(old)
+        os.replace(final_dir, old)
+    os.replace(staging, final_dir)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _run_into(out_dir, final_dir, fast, notebooks, benchmarks, log, parameters):
     fig_dir = out_dir / "figures"
     summary = {"fast": bool(fast), "simulated": True, "notebooks": {}}
     entries = []
@@ -285,5 +310,4 @@ def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=pri
     write_atomic(out_dir / "index.html", _index_html(summary, entries))
     for line in summary_table(summary):
         log(line)
-    log(f"study written to {out_dir} in {summary['seconds']} s")
     return summary

@@ -83,3 +83,23 @@ def test_a_parameter_no_notebook_declares_is_refused(tmp_path):
     first = [p for p in notebook_paths() if p.name.startswith("00_")]
     with pytest.raises(TeaCosimError, match=r"Parameter `parameters`: no notebook declares \['n_leafs'\]"):
         run_study(out_dir=tmp_path, notebooks=first, benchmarks=False, parameters={"n_leafs": 3})
+
+
+def test_a_failed_run_leaves_the_previous_results_intact(small_study, tmp_path):
+    import nbformat
+
+    from tea_cosim.errors import TeaCosimError
+
+    out, _ = small_study
+    before = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    stamp = (out / "summary.json").read_bytes()
+    bad = tmp_path / "99_broken.ipynb"
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("raise RuntimeError('interrupted')")]
+    nbformat.write(nb, str(bad))
+    first = [p for p in notebook_paths() if p.name.startswith("00_")]
+    with pytest.raises(TeaCosimError, match="notebook 99_broken.ipynb failed"):
+        run_study(out_dir=out, fast=True, notebooks=first + [bad], benchmarks=False, log=lambda s: None)
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == before
+    assert (out / "summary.json").read_bytes() == stamp
+    assert not [p for p in out.parent.iterdir() if ".partial-" in p.name or ".previous-" in p.name]
