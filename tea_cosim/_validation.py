@@ -1,10 +1,12 @@
 """Small input checks used at every public boundary; messages start with the parameter's name."""
 
+import numbers
+
 import numpy as np
 
 from .errors import InputError
 
-__all__ = ["as_finite_array", "check_positive"]
+__all__ = ["as_finite_array", "check_positive", "as_generator"]
 
 
 def as_finite_array(value, name, shape=None, ndim=None):
@@ -56,3 +58,29 @@ def check_positive(value, name, allow_zero=False):
         bound = ">= 0" if allow_zero else "> 0"
         raise InputError(f"Parameter `{name}`: must be finite and {bound}, got {value!r}")
     return v
+
+
+def as_generator(random_state, name="random_state", allow_none=True):
+    """A :class:`numpy.random.Generator` from a Generator (returned as is), an int seed or a SeedSequence.
+
+    Parameters
+    ----------
+    random_state : numpy.random.Generator, int, numpy.random.SeedSequence or None
+        The source of randomness; booleans are refused.
+    name : str
+        The parameter's name in the error message.
+    allow_none : bool
+        Accept None (fresh entropy); layers that must be seeded explicitly pass False.
+
+    Returns
+    -------
+    numpy.random.Generator
+    """
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    seed_like = isinstance(random_state, (numbers.Integral, np.random.SeedSequence)) and not isinstance(
+        random_state, (bool, np.bool_))
+    if seed_like or (allow_none and random_state is None):
+        return np.random.default_rng(random_state)
+    expected = "a numpy Generator or an int seed" + (" or None" if allow_none else "")
+    raise InputError(f"Parameter `{name}`: expected {expected}, got {random_state!r}")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_finite_array, check_positive
+from ._validation import as_finite_array, as_generator, check_positive
 from .demos import SAMPLE_RATE_HZ, Demonstration
 from .errors import InputError
 from .promp import ContextualProMP, ProMP, combine, mean_combination, pad_to_length, shift_to_origin
@@ -194,8 +194,7 @@ class PluckingModel:
         from .timing import FAMILIES, fit_timing, information_criterion
 
         families = list(FAMILIES) if timing_family is None else [timing_family]
-        rng = np.random.default_rng(random_state) if not isinstance(random_state, np.random.Generator) \
-            else random_state
+        rng = as_generator(random_state)
         candidates, failed = [], []
         for family in families:
             # a family that does not converge on these data drops out of the selection instead of ending it
@@ -508,7 +507,7 @@ def final_displacement_rmse(model, heldout, strategy, n_bootstrap=1000, random_s
     errors = np.array(errors)
     rmse = np.sqrt(np.mean(errors**2, axis=0))
     lo, hi = np.full(3, np.nan), np.full(3, np.nan)
-    rng = np.random.default_rng(random_state) if not isinstance(random_state, np.random.Generator) else random_state
+    rng = as_generator(random_state)
     for j in range(3 if n_bootstrap else 0):
         res = bootstrap((errors[:, j],), lambda e, axis=-1: np.sqrt(np.mean(e**2, axis=axis)),
                         n_resamples=n_bootstrap, confidence_level=0.95, method="percentile", random_state=rng)

@@ -14,17 +14,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ._validation import as_generator
 from .errors import InputError
 
 __all__ = ["LeafPopulation", "Leaf", "static_stiffness"]
-
-
-def _as_generator(random_state):
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if random_state is None or isinstance(random_state, (int, np.integer)):
-        return np.random.default_rng(random_state)
-    raise InputError(f"Parameter `random_state`: expected a numpy Generator or an int seed, got {random_state!r}")
 
 
 @dataclass(frozen=True)
@@ -145,7 +138,7 @@ class LeafPopulation:
         """
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
-        rng = _as_generator(random_state)
+        rng = as_generator(random_state)
         if maturity is not None:
             m = np.asarray(maturity, dtype=float)
             if m.shape != (n,) or not np.all((m >= 0) & (m <= 1)):
@@ -197,7 +190,7 @@ class LeafPopulation:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
         if not (0 < k_low < k_high):
             raise InputError(f"Parameter `k_low`: need 0 < k_low < k_high, got {k_low}, {k_high}")
-        rng = _as_generator(random_state)
+        rng = as_generator(random_state)
         out = []
         for _ in range(max_tries):
             leaf = self.draw(1, rng)[0]

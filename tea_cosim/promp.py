@@ -41,7 +41,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, LinAlgError
 from scipy.special import softmax
 
-from ._validation import as_finite_array, check_positive
+from ._validation import as_finite_array, as_generator, check_positive
 from .errors import InputError, SolverError
 
 __all__ = [
@@ -71,16 +71,6 @@ def _check_int(value, name, minimum):
     if value < minimum:
         raise InputError(f"Parameter `{name}`: must be >= {minimum}, got {value!r}")
     return int(value)
-
-
-def _as_generator(random_state):
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if random_state is None or (isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool)):
-        return np.random.default_rng(random_state)
-    raise InputError(
-        f"Parameter `random_state`: expected a numpy Generator, an int seed or None, got {random_state!r}"
-    )
 
 
 def _symmetrize(cov):
@@ -492,7 +482,7 @@ class ProMP:
         (4, 20, 1)
         """
         n = _check_int(n_samples, "n_samples", 1)
-        rng = _as_generator(random_state)
+        rng = as_generator(random_state)
         phi = self._phi(motion_time)
         w = self._mean + rng.standard_normal((n, self._mean.size)) @ self._chol.T
         return np.einsum("tm,ndm->ntd", phi, w.reshape(n, self._n_dofs, self._n_basis))

@@ -30,7 +30,8 @@ from .cosim import CoSimulation, StopCondition, TrajectoryReference
 from .demos import SAMPLE_RATE_HZ, Demonstration
 from .errors import InputError, TeaCosimError
 from .outcome import Outcome
-from .population import LeafPopulation, _as_generator, static_stiffness
+from ._validation import as_generator
+from .population import LeafPopulation, static_stiffness
 
 __all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "teach_default_set"]
 
@@ -175,7 +176,7 @@ class SimulatedTeacher:
         self.model = TeacherModel() if model is None else model
         self.population = LeafPopulation() if population is None else population
         self.measure = _measure_default if measure is None else measure
-        rng = _as_generator(random_state)
+        rng = as_generator(random_state)
         m = self.model
         self.people = [
             Person(
@@ -250,7 +251,7 @@ class SimulatedTeacher:
             The demonstration (with the measured stiffness, and the teacher, true stiffness and detach time in
             its metadata), None unless the outcome was a success; and the trial's record.
         """
-        rng = _as_generator(random_state)
+        rng = as_generator(random_state)
         k_measured = float(self.measure(cosim, leaf, rng))
         t, pos = self.intended_motion(leaf, person, rng)
         record = cosim.run(TrajectoryReference(t, pos), leaf=leaf, random_state=rng,
@@ -304,7 +305,7 @@ class SimulatedTeacher:
         """
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
-        rng = _as_generator(random_state)
+        rng = as_generator(random_state)
         demos, discarded = [], 0
         for i in range(int(n)):
             person = self.people[i % len(self.people)]
@@ -349,7 +350,7 @@ def teach_default_set(cosim=None, random_state=0, n_low=9, n_high=14, n_heldout=
     -------
     DemonstrationSet
     """
-    rng = _as_generator(random_state)
+    rng = as_generator(random_state)
     cosim = CoSimulation() if cosim is None else cosim
     teacher = SimulatedTeacher(random_state=rng) if teacher is None else teacher
     ranges = dict(DEFAULT_K_RANGES if k_ranges is None else k_ranges)

@@ -34,7 +34,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import bootstrap
 
-from ._validation import as_finite_array, check_positive
+from ._validation import as_finite_array, as_generator, check_positive
 from .errors import InputError, SolverError
 
 __all__ = [
@@ -332,14 +332,6 @@ def _rebuild_timing_model(fields):
     return TimingModel(**fields)
 
 
-def _as_generator(random_state):
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if random_state is None or (isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool)):
-        return np.random.default_rng(random_state)
-    raise InputError(f"Parameter `random_state`: expected a numpy Generator, an int seed or None, got {random_state!r}")
-
-
 def _robust_fit(fam, name, k, T, x0, loss, f_scale):
     def residuals(p):
         with np.errstate(over="ignore", invalid="ignore"):
@@ -419,7 +411,7 @@ def fit_timing(k, T, family, loss="soft_l1", f_scale=1.0, n_bootstrap=200, rando
         raise InputError(f"Parameter `n_bootstrap`: expected an integer >= 0, got {n_bootstrap!r}")
     if not 0.0 < float(confidence_level) < 1.0:
         raise InputError(f"Parameter `confidence_level`: must be in (0, 1), got {confidence_level!r}")
-    rng = _as_generator(random_state)
+    rng = as_generator(random_state)
 
     x = _robust_fit(fam, family, k, T, fam.start(k, T), loss, f_scale)
     mse = float(np.mean((fam.f(k, x) - T) ** 2))
@@ -490,7 +482,7 @@ def fit_all(k, T, families=None, **kwargs):
     for name in names:
         _check_family(name)
     kwargs = dict(kwargs)
-    kwargs["random_state"] = _as_generator(kwargs.get("random_state"))
+    kwargs["random_state"] = as_generator(kwargs.get("random_state"))
     models = [fit_timing(k, T, name, **kwargs) for name in names]
     return sorted(models, key=lambda m: m.mse)
 

@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from .._validation import as_finite_array, check_positive
+from .._validation import as_generator as _as_generator
 from ..errors import InputError
 from .kinematics import N_JOINTS, geometric_jacobian
 
@@ -67,13 +68,8 @@ def as_generator(random_state, name="random_state"):
     InputError
         For any other type (None and booleans included).
     """
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if isinstance(random_state, (bool, np.bool_)) or random_state is None:
-        raise InputError(f"Parameter `{name}`: expected a numpy Generator or an int seed, got {random_state!r}")
-    if isinstance(random_state, (int, np.integer, np.random.SeedSequence)):
-        return np.random.default_rng(random_state)
-    raise InputError(f"Parameter `{name}`: expected a numpy Generator or an int seed, got {random_state!r}")
+    # the robot's sensor streams are always seeded explicitly, so None is refused here
+    return _as_generator(random_state, name, allow_none=False)
 
 
 @dataclass(frozen=True)
