@@ -11,6 +11,9 @@ Examples
     $ tea-cosim learn my_logs/ --k 150 --k 600 --out-dir motions/
     $ tea-cosim experiment --trials 20 --workers 2
     $ tea-cosim study --fast 1            # every notebook, executed into results/
+    $ tea-cosim teach --out demos/ --seed 3   # the simulated teachers' CSV demonstrations, with a manifest
+    $ tea-cosim check-world --seed 2      # the calibration targets; exit 1 when one fails
+    $ tea-cosim calibrate --out world.json    # fit the world's free parameters to the targets
 
 Exit codes: 0 success; 1 a tea_cosim error (bad input, missing or stale FMU, a failed run), with a one-line
 message on stderr; 2 a usage error (unknown option or missing argument).
@@ -148,6 +151,63 @@ def _study(args):
     run_study(out_dir=args.out, fast=bool(args.fast), benchmarks=not args.no_benchmarks, parameters=overrides)
 
 
+def _teach(args):
+    import json
+
+    from ._atomic import write_atomic
+    from .demos import write_csv
+    from .world import get_world, teach
+
+    world = get_world(args.world)
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise TeaCosimError(f"Parameter `--out`: {out} exists and is not an empty folder; choose a new one")
+    demos = teach(world, seed=args.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for group, items in (("low", demos.low), ("high", demos.high), ("mid", demos.heldout)):
+        for i, d in enumerate(items):
+            name = f"{group}_{i + 1:02d}_k{d.stiffness:.0f}.csv"
+            write_csv(d, out / name)
+            files.append({"file": name, "group": group, "stiffness_N_per_m": round(d.stiffness, 3),
+                          "motion_time_steps": d.motion_time, "teacher": d.metadata.get("teacher", "")})
+    manifest = {"world": world.name, "seed": args.seed, "simulated": True,
+                "k_bands_N_per_m": {g: list(b) for g, b in world.k_bands.items()},
+                "discarded": demos.discarded, "files": files,
+                "note": "low and high are the groups to learn from; mid are intermediate, held out (Table II)"}
+    write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    print(f"taught {len(demos.low)} low, {len(demos.high)} high and {len(demos.heldout)} mid demonstrations "
+          f"in world {world.name!r} (seed {args.seed}) into {out}/")
+
+
+def _check_world(args):
+    from .calibration import check_world
+
+    table = check_world(args.world, seed=args.seed, n_measure=args.measure, n_mechanisms=args.mechanisms)
+    width = max(len(i) for i in table["id"])
+    for row in table.itertuples():
+        mark = {True: "ok  ", False: "FAIL", None: "n/a "}[row.holds if row.holds is None else bool(row.holds)]
+        print(f"{mark} {row.id:<{width}}  {row.detail}")
+    failed = [r.id for r in table.itertuples() if r.holds is not None and not bool(r.holds)]
+    if failed:
+        raise TeaCosimError(f"{len(failed)} target(s) failed: {', '.join(failed)}")
+    print(f"all {len(table)} targets hold in world {args.world or 'calibrated'!r} (seed {args.seed})")
+
+
+def _calibrate(args):
+    from .calibration import calibrate
+    from .world import WORLD_DIR
+
+    out = Path(args.out) if args.out else WORLD_DIR / "calibrated.json"
+    res = calibrate(args.base, seeds=tuple(args.seeds), max_evaluations=args.evaluations,
+                    random_state=args.random_state,
+                    progress=lambda i, v, x: print(f"  evaluation {i}: objective {v:.4g}", flush=True))
+    res.world.write(out)
+    print(f"objective {res.objective:.4g} after {len(res.history)} evaluations; wrote {out}")
+    for name, value in res.values.items():
+        print(f"  {name} = {value:.6g}")
+
+
 def _positive_float(text):
     try:
         v = float(text)
@@ -155,6 +215,16 @@ def _positive_float(text):
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not v > 0 or v != v or v == float("inf"):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return v
+
+
+def _seed(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"a seed must be >= 0, got {v}")
     return v
 
 
@@ -241,6 +311,32 @@ def build_parser():
     s.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="a notebook parameter for every notebook that declares it, e.g. --set seed=3 --set n_trials=50")
     s.set_defaults(func=_study)
+
+    from .world import WORLD_NAMES
+
+    t = sub.add_parser("teach", help="the simulated teachers' demonstrations as CSV files, with a manifest",
+                       epilog="example: tea-cosim teach --out demos/ --seed 3 --world calibrated")
+    t.add_argument("--out", required=True, help="a new (or empty) folder for low_*.csv, high_*.csv, mid_*.csv")
+    t.add_argument("--seed", type=_seed, default=0, help="seed of the teachers, leaves and sensors")
+    t.add_argument("--world", default=None, help=f"one of {', '.join(WORLD_NAMES)} or a world .json file")
+    t.set_defaults(func=_teach)
+
+    cw = sub.add_parser("check-world", help="measure the calibration targets; exit 1 when one fails",
+                        epilog="example: tea-cosim check-world --seed 2")
+    cw.add_argument("--seed", type=_seed, default=0, help="teach seed")
+    cw.add_argument("--world", default=None, help=f"one of {', '.join(WORLD_NAMES)} or a world .json file")
+    cw.add_argument("--measure", type=_positive_int, default=100, help="population leaves measured (M1)")
+    cw.add_argument("--mechanisms", type=_positive_int, default=40, help="population leaves for P1")
+    cw.set_defaults(func=_check_world)
+
+    ca = sub.add_parser("calibrate", help="fit the world's free parameters to the targets (minutes)",
+                        epilog="example: tea-cosim calibrate --base uncalibrated --out /tmp/world.json")
+    ca.add_argument("--base", default="uncalibrated", help="world to start from (its structure is kept)")
+    ca.add_argument("--seeds", type=_seed, nargs="+", default=[0, 1], help="teach seeds of the objective")
+    ca.add_argument("--evaluations", type=_positive_int, default=60, help="budget of objective evaluations")
+    ca.add_argument("--random-state", type=_seed, default=0, help="seed of the initial simplex")
+    ca.add_argument("--out", default=None, help="world JSON to write (default: the package's calibrated world)")
+    ca.set_defaults(func=_calibrate)
     return parser
 
 

@@ -287,7 +287,7 @@ def _measure(cosim, population, setup, seed, index):
         leaf_ss, meas_ss, sensor_ss = leaf_streams(seed, index, attempt)
         leaf = population.draw(1, np.random.default_rng(leaf_ss))[0]
         try:
-            m = measure_stiffness(cosim, leaf=leaf.parameters, procedure=setup.procedure,
+            m = measure_stiffness(cosim, leaf=leaf.parameters, procedure=_procedure(setup),
                                   random_state=np.random.default_rng(meas_ss))
         except StiffnessMeasurementError as exc:
             reasons.append(exc.reason)
@@ -387,10 +387,19 @@ def _run_chunk(model, strategies, population, setup, seed, indices):
     return rows
 
 
+def _procedure(setup):
+    """The setup's measurement procedure, or the default world's (the paper's 1 cm lift in the calibrated world)."""
+    from .world import get_world
+
+    return get_world().procedure if setup.procedure is None else setup.procedure
+
+
 def _check_common(model, population, setup, options):
+    from .world import get_world
+
     if not isinstance(model, PluckingModel):
         raise InputError(f"Parameter `model`: expected a PluckingModel, got {type(model).__name__}")
-    population = LeafPopulation() if population is None else population
+    population = get_world().population if population is None else population
     if not isinstance(population, LeafPopulation):
         raise InputError(f"Parameter `population`: expected a LeafPopulation, got {type(population).__name__}")
     if setup is None:

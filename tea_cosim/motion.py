@@ -39,6 +39,7 @@ __all__ = [
     "generate",
     "final_displacement_rmse",
     "regularizer_study",
+    "RENDERINGS",
 ]
 
 
@@ -102,6 +103,16 @@ class Motion:
         return Demonstration.from_positions(self.positions, self.stiffness, meta)
 
 
+#: How a primitive over the padded length becomes a motion of T(k) steps. The paper pads the soft
+#: demonstrations to the stiff length and renders at T(k) without saying how; the two readings:
+RENDERINGS = {
+    "taught_speed": "the first T(k) steps of the padded 10 Hz axis (the taught speed; the hand holds still past "
+                    "the padded length)",
+    "stretch": "the whole padded phase squeezed or stretched into T(k) steps (the first session's rendering: "
+               "faster than taught when T(k) is below the padded length)",
+}
+
+
 def _prepare(demos, length):
     """Shift each demonstration to the origin and pad it with its end values to ``length`` (paper III-B-2)."""
     return np.stack([pad_to_length(shift_to_origin(d.positions), length) for d in demos])
@@ -128,9 +139,16 @@ class PluckingModel:
     timing_candidates : list of tea_cosim.timing.TimingModel
         Every law fitted by :meth:`learn`, by increasing MSE (see :func:`tea_cosim.timing.fit_all`);
         empty unless given.
+    rendering : {"taught_speed", "stretch"}
+        How a primitive learned over ``padded_length`` steps becomes a motion of T(k) steps (see
+        :data:`RENDERINGS`).
     """
 
-    def __init__(self, low, high, timing, k1, k2, padded_length, contextual=None, timing_candidates=()):
+    def __init__(self, low, high, timing, k1, k2, padded_length, contextual=None, timing_candidates=(),
+                 rendering="taught_speed"):
+        if rendering not in RENDERINGS:
+            raise InputError(f"Parameter `rendering`: expected one of {tuple(RENDERINGS)}, got {rendering!r}")
+        self.rendering = rendering
         self.low, self.high, self.timing = low, high, timing
         self.k1, self.k2 = float(k1), float(k2)
         self.padded_length = int(padded_length)
@@ -149,7 +167,8 @@ class PluckingModel:
 
     @classmethod
     def learn(cls, low, high, n_basis=12, width=None, ridge=1e-6, cov_regularizer=1e-3, timing_family=None,
-              timing_criterion="mse", n_bootstrap=200, random_state=None, contextual=True, covariance="full"):
+              timing_criterion="mse", n_bootstrap=200, random_state=None, contextual=True, covariance="full",
+              rendering="taught_speed"):
         """Learn the model from demonstrations.
 
         Parameters
@@ -171,6 +190,8 @@ class PluckingModel:
             Also learn the contextual ProMP.
         covariance : {"full", "per_dof", "diagonal"}
             Structure of the two primitives' weight covariances (see :meth:`tea_cosim.promp.ProMP.fit`).
+        rendering : {"taught_speed", "stretch"}
+            How a T(k)-step motion is made from the primitives (:data:`RENDERINGS`).
 
         Returns
         -------
@@ -218,9 +239,31 @@ class PluckingModel:
                                       width=width, ridge=ridge, cov_regularizer=cov_regularizer)
         k1 = float(np.mean([d.stiffness for d in low]))
         k2 = float(np.mean([d.stiffness for d in high]))
-        model = cls(low_promp, high_promp, timing, k1, k2, length, contextual=ctx, timing_candidates=candidates)
+        model = cls(low_promp, high_promp, timing, k1, k2, length, contextual=ctx, timing_candidates=candidates,
+                    rendering=rendering)
         model.timing_failures = failed
         return model
+
+    def render(self, primitive, T):
+        """The mean of a primitive learned on this model's padded time axis, as a motion of ``T`` steps.
+
+        Parameters
+        ----------
+        primitive : tea_cosim.promp.ProMP
+            Learned (or combined) over :attr:`padded_length` steps.
+        T : int
+            Steps of the motion (T(k)).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
+        if self.rendering == "stretch":
+            return primitive.mean_trajectory(T)
+        # the padded axis keeps the taught 10 Hz speed: step t is phase t / (padded_length - 1); past the
+        # end the hand holds still, as the padding assumes
+        phases = np.minimum(np.arange(T) / max(self.padded_length - 1, 1), 1.0)
+        return primitive.mean_at_phases(phases)
 
     def motion_time(self, k):
         """Motion time T(k) in whole steps (at least 2)."""
@@ -301,7 +344,7 @@ class Probabilistic(Strategy):
         -------
         numpy.ndarray, shape (T, 3)
         """
-        return combine([model.low, model.high], model.activations(k)).mean_trajectory(T)
+        return model.render(combine([model.low, model.high], model.activations(k)), T)
 
 
 class NonProbabilistic(Strategy):
@@ -324,7 +367,7 @@ class NonProbabilistic(Strategy):
         -------
         numpy.ndarray, shape (T, 3)
         """
-        return mean_combination([model.low, model.high], model.activations(k)).mean_trajectory(T)
+        return model.render(mean_combination([model.low, model.high], model.activations(k)), T)
 
 
 class WithoutRotation(Strategy):

@@ -20,25 +20,33 @@ __all__ = ["default_demonstrations", "load_demonstrations", "learn", "write_exam
 EXAMPLE_DATA = Path(__file__).resolve().parent / "data" / "example_demonstrations"
 
 
-def default_demonstrations(seed=0, cosim=None, **kwargs):
-    """The simulated teachers' default set (9 soft, 14 stiff, 10 held out); see :func:`teach_default_set`.
+def default_demonstrations(seed=0, cosim=None, world=None, **kwargs):
+    """The simulated teachers' demonstrations of a world: its soft, stiff and intermediate (held-out) groups.
 
     Parameters
     ----------
     seed : int or numpy.random.Generator
-        One seed for the teachers, the leaves and the sensors (``random_state`` of
-        :func:`~tea_cosim.teacher.teach_default_set`).
+        One seed for the teachers, the leaves and the sensors.
     cosim : tea_cosim.cosim.CoSimulation, optional
         The co-simulation to demonstrate through; a new default one if None.
+    world : str or tea_cosim.world.World, optional
+        Whose teachers and leaves (:func:`tea_cosim.world.get_world`; the calibrated world by default).
     **kwargs
-        Passed to :func:`~tea_cosim.teacher.teach_default_set` (``n_low``, ``n_high``, ``n_heldout``,
-        ``teacher``, ``k_ranges``).
+        Instead of a world, the settings of :func:`~tea_cosim.teacher.teach_default_set` (``n_low``,
+        ``n_high``, ``n_heldout``, ``teacher``, ``k_ranges``): the first session's interface, kept for scripts
+        that pass their own teacher.
 
     Returns
     -------
     tea_cosim.teacher.DemonstrationSet
     """
-    return teach_default_set(cosim=cosim, random_state=seed, **kwargs)
+    if kwargs:
+        if world is not None:
+            raise InputError(f"Parameter `world`: give a world or the teacher settings {sorted(kwargs)}, not both")
+        return teach_default_set(cosim=cosim, random_state=seed, **kwargs)
+    from .world import teach
+
+    return teach(world, seed=seed, cosim=cosim)
 
 
 def load_demonstrations(directory, threshold=None, heldout_fraction=0.0, random_state=None):

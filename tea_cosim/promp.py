@@ -425,6 +425,25 @@ class ProMP:
         """
         return self._phi(motion_time) @ self._mean.reshape(self._n_dofs, self._n_basis).T
 
+    def mean_at_phases(self, phases):
+        """Mean trajectory at given phases, ``Psi(phases) mu_w``.
+
+        Parameters
+        ----------
+        phases : array_like, shape (T,)
+            Phases in [0, 1] (0 the start, 1 the end of the learned length).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, D)
+        """
+        z = as_finite_array(phases, "phases", ndim=1)
+        if z.size < 1 or z.min() < 0 or z.max() > 1:
+            raise InputError(f"Parameter `phases`: expected values in [0, 1], got range "
+                             f"[{z.min() if z.size else 'empty'}, {z.max() if z.size else 'empty'}]")
+        phi = normalized_gaussian_basis(z, self._n_basis, self._width)
+        return phi @ self._mean.reshape(self._n_dofs, self._n_basis).T
+
     def step_covariances(self, motion_time=None):
         """Covariance between the DoFs at each step, ``Psi_t Sigma_w Psi_t^T``.
 

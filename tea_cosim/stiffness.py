@@ -72,6 +72,7 @@ from .robot.sensing import as_generator
 
 __all__ = [
     "StiffnessProcedure",
+    "PAPER_PROCEDURE",
     "StiffnessMeasurement",
     "StiffnessMeasurementError",
     "ForceLimitedLift",
@@ -142,9 +143,11 @@ class StiffnessProcedure:
     settle_time : float
         Wait between the end of the lift and the second window (s), for the arm, the branch and the force filter
         to settle; 0 is allowed (and biases the result).
-    max_force : float
+    max_force : float or None
         Force limit of the lift (N): the reference stops rising once the measured force has changed by more than
-        this from the first average. The default, 2.5 N, is half of what the default grip holds (5 N) and well
+        this from the first average. None lifts the full ``lift`` whatever the force, as the paper's procedure
+        is written (:data:`PAPER_PROCEDURE`); that needs a world whose stiffest branches pull less than the grip
+        and the petiole hold at 1 cm. The default, 2.5 N, is half of what the default grip holds (5 N) and well
         below the petiole's tensile strength (6 N), leaving room for the overshoot of the filtered, lagging force.
 
     Examples
@@ -162,8 +165,10 @@ class StiffnessProcedure:
     max_force: float = 2.5
 
     def __post_init__(self):
-        for name in ("averaging_time", "sample_rate", "lift", "lift_time", "max_force"):
+        for name in ("averaging_time", "sample_rate", "lift", "lift_time"):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
+        if self.max_force is not None:
+            object.__setattr__(self, "max_force", check_positive(self.max_force, "max_force"))
         object.__setattr__(self, "settle_time", check_positive(self.settle_time, "settle_time", allow_zero=True))
         if self.lift < MIN_LIFT_M:
             raise InputError(f"Parameter `lift`: must be at least MIN_LIFT_M = {MIN_LIFT_M:g} m, got {self.lift!r}")
@@ -198,6 +203,10 @@ class StiffnessProcedure:
         """Sample instants (s) of the two windows, shape (2, samples_per_window)."""
         i = np.arange(1, self.samples_per_window + 1) / self.sample_rate
         return np.vstack([i, self.second_window_start + i])
+
+
+#: The measurement as section III-A writes it: a 1 cm lift with no force limit, 1 s averaging windows.
+PAPER_PROCEDURE = StiffnessProcedure(max_force=None)
 
 
 class ForceLimitedLift(Reference):
@@ -267,7 +276,8 @@ class ForceLimitedLift(Reference):
             z, v = 0.0, 0.0
         elif self.held_lift is not None:
             z, v = self.held_lift, 0.0
-        elif s < 1.0 and self.force_before is not None and abs(fz - self.force_before) > p.max_force:
+        elif (s < 1.0 and p.max_force is not None and self.force_before is not None
+              and abs(fz - self.force_before) > p.max_force):
             # hold where the joints are now, not the last command: the arm lags its reference by a few mm at the
             # ramp's speed, and catching up would add that lag times k to the pull
             self.held_lift, self.limit_time = float(state.joint_pose[2]), float(t)

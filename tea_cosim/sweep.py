@@ -16,6 +16,8 @@ draw. The factors:
                          at 1 they lift at the same speed on every branch, near 0 they pull to the same force, so
                          the soft group's lift varies less as it grows; taught and learned again for each value
 ``step``                 the co-simulation's communication step (s)
+``world``                another named world (:mod:`tea_cosim.world`, e.g. ``"felt_force"``): its teachers
+                         teach again, and its leaves and measurement are used
 =======================  ===================================================================================
 
 For each condition the reference strategy (the paper's proposal) is compared with each other one by the paired
@@ -42,6 +44,7 @@ FACTORS = {
     "teacher_variability": "scale on the teachers' person and trial scatter (1 = TeacherModel's default)",
     "teacher_pull_exponent": "exponent of the teachers' felt pull rate in k (TeacherModel.pull_force_rate_exponent)",
     "step": "communication step (s)",
+    "world": "another named world (tea_cosim.world): its teachers taught again, its leaves and its measurement",
 }
 
 #: Levels of each factor studied by default (the baseline's own value included).
@@ -49,8 +52,8 @@ DEFAULT_LEVELS = {
     "sensor_noise": (0.0, 1.0, 3.0),
     "grip_force": (6.0, 10.0, 16.0),
     "teacher_variability": (0.5, 1.0, 2.0),
-    "teacher_pull_exponent": (-0.05, 0.3),
     "step": (0.002, 0.01, 0.02),
+    "world": ("felt_force",),
 }
 
 
@@ -85,10 +88,10 @@ class SensitivityResult:
     alpha: float
 
 
-def teach_and_learn(seed=0, teacher_model=None, cosim=None, learn_options=None):
-    """Teach the default demonstration set with a teacher model and learn the plucking model from it.
+def teach_and_learn(seed=0, teacher_model=None, cosim=None, learn_options=None, world=None):
+    """Teach a world's demonstration set, optionally with another teacher model, and learn the plucking model.
 
-    With ``teacher_model=None`` this is exactly ``teach_default_set(cosim, seed)`` then
+    With ``teacher_model=None`` this is exactly ``tea_cosim.world.teach(world, seed, cosim)`` then
     ``PluckingModel.learn(low, high, **learn_options)``.
 
     Parameters
@@ -96,6 +99,9 @@ def teach_and_learn(seed=0, teacher_model=None, cosim=None, learn_options=None):
     seed : int
         The teaching seed (teachers' traits, leaves, sensors).
     teacher_model : tea_cosim.teacher.TeacherModel, optional
+        Replaces the world's teachers.
+    world : str or tea_cosim.world.World, optional
+        The world taught in (:func:`tea_cosim.world.get_world`; the calibrated one by default).
     cosim : tea_cosim.cosim.CoSimulation, optional
         Teaching runs through it (the baseline configuration's cached one by default).
     learn_options : dict, optional
@@ -107,15 +113,18 @@ def teach_and_learn(seed=0, teacher_model=None, cosim=None, learn_options=None):
     """
     from .experiment import get_cosimulation
     from .motion import PluckingModel
-    from .teacher import SimulatedTeacher, TeacherModel, teach_default_set
+    from .teacher import TeacherModel
+    from .world import get_world, teach
 
     if teacher_model is not None and not isinstance(teacher_model, TeacherModel):
         raise InputError(f"Parameter `teacher_model`: expected a TeacherModel, got {type(teacher_model).__name__}")
     cosim = get_cosimulation() if cosim is None else cosim
-    rng = np.random.default_rng(seed)
-    # the teacher draws its people from the same generator first, as teach_default_set does by default
-    teacher = SimulatedTeacher(model=teacher_model, random_state=rng)
-    demos = teach_default_set(cosim, random_state=rng, teacher=teacher)
+    w = get_world(world)
+    if teacher_model is not None:
+        from dataclasses import replace as _replace
+
+        w = _replace(w, teacher=teacher_model)
+    demos = teach(w, seed=seed, cosim=cosim)
     options = {"random_state": seed}
     options.update(learn_options or {})
     return demos, PluckingModel.learn(demos.low, demos.high, **options)
@@ -130,6 +139,14 @@ def _check_levels(factors):
     for name, levels in factors.items():
         if name not in FACTORS:
             raise InputError(f"Parameter `factors`: unknown factor {name!r}; expected some of {sorted(FACTORS)}")
+        if name == "world":
+            from .world import WORLD_NAMES
+
+            vals = tuple(str(v) for v in levels)
+            if not vals or not set(vals) <= set(WORLD_NAMES):
+                raise InputError(f"Parameter `factors`: levels of 'world' must be among {WORLD_NAMES}, got {levels!r}")
+            out[name] = vals
+            continue
         try:
             vals = tuple(float(v) for v in levels)
         except (TypeError, ValueError) as exc:
@@ -200,7 +217,10 @@ def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES
         raise InputError(f"Parameter `reference`: {reference!r} must be one of at least two strategies {names}")
     if not 0 < alpha < 1:
         raise InputError(f"Parameter `alpha`: must lie in (0, 1), got {alpha!r}")
-    population = LeafPopulation() if population is None else population
+    if population is None:
+        from .world import get_world
+
+        population = get_world().population
     setup = TrialSetup() if setup is None else setup
     if learn_options is None:
         learn_options = {"n_bootstrap": 0, "timing_family": model.timing.family}
@@ -215,17 +235,25 @@ def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES
                 conditions.append((factor, v, model, replace(population, grip_normal_force=v), setup))
             elif factor == "step":
                 conditions.append((factor, v, model, population, replace(setup, step=v)))
+            elif factor == "world":
+                from .world import get_world
+
+                other = get_world(v)
+                conditions.append((factor, v, "world", other.population, replace(setup, procedure=other.procedure)))
             else:
                 conditions.append((factor, v, None, population, setup))
 
-    from .teacher import TeacherModel
-
     tables, done, models = [], {}, []
+    from .world import get_world
+
     for factor, value, m, pop, stp in conditions:
-        if m is None:
-            base = TeacherModel()
+        if isinstance(m, str):  # another world: its own teachers taught again
+            _, m = teach_and_learn(teacher_seed, learn_options=learn_options, world=value)
+        elif m is None:
+            base = get_world().teacher
             if factor == "teacher_pull_exponent":
-                teacher = replace(base, pull_force_rate_exponent=value)
+                field_name = "pull_force_rate_exponent" if base.pull_mode == "felt_force" else "lift_rate_exponent"
+                teacher = replace(base, **{field_name: value})
             else:
                 teacher = replace(base, person_scatter=base.person_scatter * value,
                                   trial_scatter=base.trial_scatter * value)
@@ -273,7 +301,9 @@ def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES
 
 
 def _condition(factor, value):
-    return "baseline" if factor == "baseline" else f"{factor} = {value:g}"
+    if factor == "baseline":
+        return "baseline"
+    return f"{factor} = {value}" if isinstance(value, str) else f"{factor} = {value:g}"
 
 
 def verdict_sentences(comparisons):

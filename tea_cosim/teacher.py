@@ -5,11 +5,16 @@ The paper's teachers moved the Jaco2 by hand, in gravity-compensation mode, and 
 
 * it **turns** the hand about X at a steady rate after a smooth onset, slower on stiffer branches
   (``rotation_rate`` at ``k_ref``, scaled by ``(k / k_ref) ** rotation_rate_exponent``);
-* it **pulls** so that the pull it feels grows at a comfortable rate (``pull_force_rate`` N/s), which on a
-  branch it perceives as ``k`` means lifting at ``pull_force_rate / k``;
-* it **moves sideways** with the rotation so as not to drag the leaf across the fingers: ``y = -g L theta / 2``
-  with ``L`` the free petiole length as the person judges it (``length_perception`` error) and a personal
-  coordination gain ``g`` near 1 (for ``y = -L theta / 2`` the petiole bends without shear at the grip);
+* it **pulls**, in one of two ways (``pull_mode``): ``"felt_force"``, so that the pull it feels grows at a
+  comfortable rate (``pull_force_rate`` N/s), which on a branch it perceives as ``k`` means lifting at
+  ``pull_force_rate / k`` (the lift then shrinks with k); or ``"displacement"``, lifting the hand at a steady
+  rate ``lift_rate`` m/s at ``k_ref``, scaled by ``(k / k_ref) ** lift_rate_exponent`` (a person moving the
+  hand rather than dosing a force);
+* it **moves sideways** with the rotation so as not to drag the leaf across the fingers, following the
+  petiole's no-shear path as the person judges it (``coordination``): ``"small_angle"``, ``y = -g L theta / 2``
+  (a beam's small-deflection offset), or ``"arc"``, ``y = -g L (1 - cos theta) / theta`` (the tip of a petiole
+  bent by a pure moment into a circular arc); ``L`` is the free petiole length as the person judges it
+  (``length_perception`` error) and ``g`` a personal coordination gain near 1;
 * it **stops** a reaction time after the leaf comes off (``reaction_time``: a person notices the snap and
   then stops, so the taught motion runs slightly past the break); a demonstration in which the blade tore or
   the leaf slid out is discarded, as an operator selecting taught data would, and the leaf replaced.
@@ -33,7 +38,46 @@ from .outcome import Outcome
 from ._validation import as_generator
 from .population import LeafPopulation, static_stiffness
 
-__all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "teach_default_set"]
+__all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "teach_default_set",
+           "no_shear_offset", "PULL_MODES", "COORDINATIONS"]
+
+#: How a simulated teacher pulls, and which sideways path it follows while turning.
+PULL_MODES = ("felt_force", "displacement")
+COORDINATIONS = ("small_angle", "arc")
+
+
+def no_shear_offset(theta, length, coordination="arc"):
+    """Sideways offset of the grip that bends the petiole without shearing it, ``y(theta)`` (m).
+
+    Parameters
+    ----------
+    theta : array_like
+        Rotation of the hand about X (rad).
+    length : float
+        Free petiole length (m).
+    coordination : {"arc", "small_angle"}
+        ``"arc"``: the tip of a beam bent by a pure end moment, ``-L (1 - cos theta) / theta`` (exact at any
+        angle); ``"small_angle"``: its first-order form ``-L theta / 2``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape as ``theta``.
+
+    Examples
+    --------
+    >>> float(no_shear_offset(1.5, 0.025).round(5))
+    -0.01549
+    """
+    theta = np.asarray(theta, dtype=float)
+    if coordination == "small_angle":
+        return -0.5 * length * theta
+    if coordination != "arc":
+        raise InputError(f"Parameter `coordination`: expected one of {COORDINATIONS}, got {coordination!r}")
+    small = np.abs(theta) < 1e-4
+    safe = np.where(small, 1.0, theta)
+    # (1 - cos t) / t = t/2 - t^3/24 + ..., used near 0 where the quotient loses digits
+    return -length * np.where(small, theta / 2 - theta**3 / 24, (1.0 - np.cos(safe)) / safe)
 
 
 @dataclass(frozen=True)
@@ -70,6 +114,14 @@ class TeacherModel:
         How long the person goes on moving after the leaf comes off (s).
     max_time : float
         A demonstration still attached after this long is abandoned (s).
+    pull_mode : {"felt_force", "displacement"}
+        How the person pulls (see the module docstring).
+    lift_rate : float
+        Steady lift rate at ``k_ref`` in the ``"displacement"`` mode (m/s).
+    lift_rate_exponent : float
+        Its scaling with ``k / k_ref``.
+    coordination : {"small_angle", "arc"}
+        The sideways path the person follows while turning (see the module docstring).
     """
 
     rotation_rate: float = 0.5
@@ -87,11 +139,19 @@ class TeacherModel:
     n_people: int = 3
     reaction_time: float = 0.25
     max_time: float = 15.0
+    pull_mode: str = "felt_force"
+    lift_rate: float = 0.004
+    lift_rate_exponent: float = 0.0
+    coordination: str = "small_angle"
 
     def __post_init__(self):
+        if self.pull_mode not in PULL_MODES:
+            raise InputError(f"Parameter `pull_mode`: expected one of {PULL_MODES}, got {self.pull_mode!r}")
+        if self.coordination not in COORDINATIONS:
+            raise InputError(f"Parameter `coordination`: expected one of {COORDINATIONS}, got {self.coordination!r}")
         if not np.isfinite(self.reaction_time) or self.reaction_time < 0:
             raise InputError(f"Parameter `reaction_time`: must be finite and >= 0, got {self.reaction_time!r}")
-        for name in ("rotation_rate", "pull_force_rate", "k_ref", "max_time"):
+        for name in ("rotation_rate", "pull_force_rate", "k_ref", "max_time", "lift_rate"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise InputError(f"Parameter `{name}`: must be finite and > 0, got {v!r}")
@@ -212,9 +272,13 @@ class SimulatedTeacher:
         k_felt = leaf["branchStiffness"] * np.exp(m.stiffness_perception * rng.standard_normal())
         ratio = k_felt / m.k_ref
         rot = m.rotation_rate * ratio ** m.rotation_rate_exponent * person.rotation_gain
-        pull = m.pull_force_rate * ratio ** m.pull_force_rate_exponent * person.pull_gain
+        if m.pull_mode == "felt_force":
+            # lift rate that makes the felt pull grow at pull_force_rate on a branch felt as k_felt
+            lift = m.pull_force_rate * ratio ** m.pull_force_rate_exponent / k_felt * person.pull_gain
+        else:
+            lift = m.lift_rate * ratio ** m.lift_rate_exponent * person.pull_gain
         rot *= np.exp(m.trial_scatter * rng.standard_normal())
-        pull *= np.exp(m.trial_scatter * rng.standard_normal())
+        lift *= np.exp(m.trial_scatter * rng.standard_normal())
         length = leaf["petioleLength"] * np.exp(m.length_perception * rng.standard_normal())
         onset = rng.uniform(*m.onset_time)
         t = np.arange(0.0, m.max_time + dt / 2, dt)
@@ -223,8 +287,8 @@ class SimulatedTeacher:
         phase = rng.uniform(0, 2 * np.pi, size=2)
         wobble = 1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[0])
         theta = rot * ramp * wobble
-        z = pull / k_felt * ramp * (1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[1]))
-        y = -person.coordination * 0.5 * length * theta
+        z = lift * ramp * (1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[1]))
+        y = person.coordination * no_shear_offset(theta, length, m.coordination)
         return t, np.column_stack([y, z, theta])
 
     def demonstrate(self, cosim, leaf, person, random_state=None):
