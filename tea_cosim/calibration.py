@@ -361,7 +361,8 @@ def _t3_law(ev):
         law = mean_squared_error(PAPER_LAW, k, T)
     ratio = law / best
     winner = min(fitted, key=lambda f: fitted[f].mse)
-    return {"value": ratio, "holds": ratio <= 1.15, "shortfall": max(0.0, ratio - 1.07) / 0.15,
+    # in log ratio, so that a law far off does not drown every other target in the objective
+    return {"value": ratio, "holds": ratio <= 1.15, "shortfall": max(0.0, math.log(ratio / 1.07)) / math.log(1.15),
             "detail": f"MSE of eq. (10) {law:.1f} vs best ({winner}) {best:.1f} steps^2 over {k.size} demonstrations"}
 
 
@@ -620,12 +621,26 @@ class FreeParameter:
 FREE_PARAMETERS = (
     FreeParameter("teacher__rotation_rate", "rad/s", (0.15, 1.5), True,
                   "how fast the people turn the hand is not reported; sets the motion time (T1, T2)"),
-    FreeParameter("teacher__rotation_rate_exponent", "1", (-0.9, 0.0), False,
+    FreeParameter("teacher__rotation_rate_exponent", "1", (-0.9, 0.2), False,
                   "how much slower they turn on stiffer branches; sets T's growth with k (T2, T3)"),
-    FreeParameter("teacher__lift_rate", "m/s", (0.0005, 0.01), True,
+    FreeParameter("teacher__lift_rate", "m/s", (0.0001, 0.01), True,
                   "how fast they lift is not reported; sets the final Z and the share of tension in the break (D1)"),
-    FreeParameter("teacher__lift_rate_exponent", "1", (-0.9, 0.3), False,
+    FreeParameter("teacher__lift_rate_exponent", "1", (-1.2, 0.3), False,
                   "how the lift rate changes with k; sets whether Z grows with k (D1-z)"),
+    FreeParameter("teacher__foreshortening_compensation", "1", (0.0, 1.0), False,
+                  "how closely a person's hand follows the folding petiole's tip down; what is not followed "
+                  "stretches the petiole by k x L (1 - sin theta / theta) (D1-z, teaching without tearing)"),
+    FreeParameter("population__ranges__petioleBendingStrength__mature", "N m", (1.5e-3, 2.5e-2), True,
+                  "a mature petiole's base strength in bending is not measured (1-2.5 mm thick petioles span "
+                  "this); sets how far a stiff branch's leaf must be turned (T2, D1-theta)"),
+    FreeParameter("population__ranges__petioleLength__mature", "m", (0.02, 0.035), False,
+                  "how far from the node the fingers hold a mature leaf is not reported; sets the sideways motion "
+                  "of stiff branches (D1-translation)"),
+    FreeParameter("population__ranges__bladeTearStrength__young", "N", (0.03, 0.4), True,
+                  "the load across a young blade that tears it at the fingers is not measured; sets which motions "
+                  "tear (P1) and how often a teacher's own demonstration tears"),
+    FreeParameter("population__ranges__bladeTearStrength__mature", "N", (0.05, 0.6), True,
+                  "the same for a mature blade"),
 )
 
 
@@ -638,11 +653,16 @@ def _vector_to_world(base, x, free):
     return base.with_parameters(**values), values
 
 
-def objective_terms(world, seeds=(0, 1), cosim=None, measure=None):
+#: Share of taught demonstrations the operator may discard (torn or slipped) before the objective objects.
+MAX_DISCARD_SHARE = 0.25
+
+
+def objective_terms(world, seeds=(0, 1), cosim=None, measure=None, n_mechanisms=12):
     """The calibration's objective at one world: the shortfall of each calibrated target, averaged over seeds.
 
-    Only the taught demonstrations enter (T1-T3, D1); the plant's checks (M1, P1) are verified by
-    :func:`check_world` after the fit. No strategy, no combination and no experiment is run.
+    The taught demonstrations (T1-T3, D1, and how many of them the operator had to discard) and the designed
+    motions on the plant (P1) enter; the measurement (M1) is verified by :func:`check_world` after the fit. No
+    strategy, no combination and no experiment is run.
 
     Parameters
     ----------
@@ -652,22 +672,29 @@ def objective_terms(world, seeds=(0, 1), cosim=None, measure=None):
     cosim : tea_cosim.cosim.CoSimulation, optional
     measure : callable, optional
         Stand-in for the robot's measurement while teaching (faster fits); see :func:`tea_cosim.world.teach`.
+    n_mechanisms : int
+        Population leaves for the designed motions (P1) per seed.
 
     Returns
     -------
     dict of str to float
-        Mean shortfall per target id (0 when met with margin); ``"teaching"`` is 10 when a teaching failed.
+        Mean shortfall per target id (0 when met with margin); ``"teaching"`` grows with the share of discarded
+        demonstrations beyond :data:`MAX_DISCARD_SHARE`, and is 10 when a teaching failed.
     """
-    taught = [t for t in TARGETS if t.calibrated and t.id[0] in "TD"]
+    taught = [t for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
     sums = {t.id: 0.0 for t in taught}
     sums["teaching"] = 0.0
     for s in seeds:
         try:
-            ev = gather_evidence(world, int(s), cosim, n_measure=0, n_mechanisms=0, learn=False, population_draw=2000,
-                                 measure=measure)
+            ev = gather_evidence(world, int(s), cosim, n_measure=0, n_mechanisms=n_mechanisms, learn=False,
+                                 population_draw=2000, measure=measure)
         except TeaCosimError:
             sums["teaching"] += 10.0
             continue
+        # an operator discards demonstrations that tore or slipped; a world where most do is not the paper's
+        n_kept = len(ev.group("all"))
+        lost = sum(ev.demos.discarded.values())
+        sums["teaching"] += max(0.0, lost / (lost + n_kept) - MAX_DISCARD_SHARE) / MAX_DISCARD_SHARE
         for t in taught:
             sums[t.id] += float(t.measure(ev)["shortfall"])
     return {k: v / len(seeds) for k, v in sums.items()}
@@ -747,8 +774,7 @@ def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_eva
     start = dict(start or {})
     x0, lo, hi = [], [], []
     for p in free:
-        part, fname = p.name.split("__", 1)
-        v = float(start.get(p.name, getattr(getattr(w0, part), fname)))
+        v = float(start.get(p.name, w0.get_parameter(p.name)))
         v = min(max(v, p.bounds[0]), p.bounds[1])
         x0.append(math.log(v) if p.log else v)
         lo.append(math.log(p.bounds[0]) if p.log else p.bounds[0])
@@ -789,6 +815,7 @@ def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_eva
         "free_parameters": {p.name: {"value": best_values[p.name], "unit": p.unit, "bounds": list(p.bounds),
                                      "why": p.why} for p in free},
         "optimizer": {"method": "Nelder-Mead", "message": str(res.message), "success": bool(res.success)},
+        "history": [round(h[1], 6) for h in history],
     }
     from dataclasses import replace
 

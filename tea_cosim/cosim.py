@@ -362,7 +362,7 @@ class CoSimulation:
                 state = arm.step(ref, rate, wrench, R)  # checks the reference's shape and values first
                 table[k, c_ref:c_ref + 3] = ref
                 phase = "the plant FMU"
-                pose1 = state.displacement
+                pose1 = _unwrapped(state.displacement, pose0)
                 vel = (pose1 - pose0) / R
                 for j in range(m):
                     p = pose0 + vel * (j * h)
@@ -402,6 +402,16 @@ class CoSimulation:
             data[f] = data[f] > 0.5
         return TrialRecord(data=data, units=self._units(), stop_reason=reason, parameters=dict(leaf),
                            flags=self._flag_names)
+
+
+def _unwrapped(pose, previous):
+    """The pose with theta_x continued from ``previous`` across the +-pi seam of the arm's Euler angle.
+
+    Plucking turns the hand by up to ~3 rad, so the arm's angle wraps; the plant must see a continuous turn.
+    """
+    pose = np.array(pose, dtype=float)
+    pose[2] = previous[2] + math.remainder(pose[2] - previous[2], 2.0 * math.pi)
+    return pose
 
 
 def step_size_study(reference, leaf=None, steps=(0.001, 0.002, 0.005, 0.01, 0.02), random_state=0, plant=None,

@@ -39,7 +39,34 @@ from ._validation import as_generator
 from .population import LeafPopulation, static_stiffness
 
 __all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "teach_default_set",
-           "no_shear_offset", "PULL_MODES", "COORDINATIONS"]
+           "no_shear_offset", "arc_foreshortening", "PULL_MODES", "COORDINATIONS"]
+
+def arc_foreshortening(theta, length):
+    """How much nearer its base the tip of a petiole bent into an arc comes, ``L (1 - sin theta / theta)`` (m).
+
+    Parameters
+    ----------
+    theta : array_like
+        Bending rotation (rad).
+    length : float
+        Free petiole length (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape as ``theta``, >= 0.
+
+    Examples
+    --------
+    >>> float(arc_foreshortening(1.5, 0.025).round(5))
+    0.00838
+    """
+    theta = np.asarray(theta, dtype=float)
+    small = np.abs(theta) < 1e-4
+    safe = np.where(small, 1.0, theta)
+    # 1 - sin t / t = t^2/6 - t^4/120 + ..., used near 0
+    return length * np.where(small, theta**2 / 6 - theta**4 / 120, 1.0 - np.sin(safe) / safe)
+
 
 #: How a simulated teacher pulls, and which sideways path it follows while turning.
 PULL_MODES = ("felt_force", "displacement")
@@ -122,6 +149,10 @@ class TeacherModel:
         Its scaling with ``k / k_ref``.
     coordination : {"small_angle", "arc"}
         The sideways path the person follows while turning (see the module docstring).
+    foreshortening_compensation : float
+        With ``"arc"``, the share (0 to 1) of the petiole's foreshortening ``L (1 - sin theta / theta)`` by which
+        the person lowers the hand while turning: 0 turns at constant height (the turn alone stretches the
+        petiole), 1 follows the bent petiole's tip exactly (only the deliberate lift pulls).
     """
 
     rotation_rate: float = 0.5
@@ -143,8 +174,12 @@ class TeacherModel:
     lift_rate: float = 0.004
     lift_rate_exponent: float = 0.0
     coordination: str = "small_angle"
+    foreshortening_compensation: float = 0.0
 
     def __post_init__(self):
+        if not 0.0 <= self.foreshortening_compensation <= 1.0:
+            raise InputError("Parameter `foreshortening_compensation`: must lie in [0, 1], got "
+                             f"{self.foreshortening_compensation!r}")
         if self.pull_mode not in PULL_MODES:
             raise InputError(f"Parameter `pull_mode`: expected one of {PULL_MODES}, got {self.pull_mode!r}")
         if self.coordination not in COORDINATIONS:
@@ -273,10 +308,10 @@ class SimulatedTeacher:
         ratio = k_felt / m.k_ref
         rot = m.rotation_rate * ratio ** m.rotation_rate_exponent * person.rotation_gain
         if m.pull_mode == "felt_force":
-            # lift rate that makes the felt pull grow at pull_force_rate on a branch felt as k_felt
-            lift = m.pull_force_rate * ratio ** m.pull_force_rate_exponent / k_felt * person.pull_gain
+            # the felt pull grows at pull_force_rate: on a branch felt as k_felt the hand lifts at pull / k_felt
+            lift, per_k = m.pull_force_rate * ratio ** m.pull_force_rate_exponent * person.pull_gain, k_felt
         else:
-            lift = m.lift_rate * ratio ** m.lift_rate_exponent * person.pull_gain
+            lift, per_k = m.lift_rate * ratio ** m.lift_rate_exponent * person.pull_gain, 1.0
         rot *= np.exp(m.trial_scatter * rng.standard_normal())
         lift *= np.exp(m.trial_scatter * rng.standard_normal())
         length = leaf["petioleLength"] * np.exp(m.length_perception * rng.standard_normal())
@@ -287,8 +322,10 @@ class SimulatedTeacher:
         phase = rng.uniform(0, 2 * np.pi, size=2)
         wobble = 1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[0])
         theta = rot * ramp * wobble
-        z = lift * ramp * (1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[1]))
+        z = lift / per_k * ramp * (1.0 + m.wobble * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0) + phase[1]))
         y = person.coordination * no_shear_offset(theta, length, m.coordination)
+        if m.coordination == "arc" and m.foreshortening_compensation > 0:
+            z = z - m.foreshortening_compensation * arc_foreshortening(theta, length)
         return t, np.column_stack([y, z, theta])
 
     def demonstrate(self, cosim, leaf, person, random_state=None):

@@ -106,7 +106,7 @@ class World:
         **values
             ``teacher__rotation_rate=0.4``, ``population__k_max=500``, ``n_mid=5``... (a double underscore
             separates the part from its field); ``population__ranges__gripFriction=(0.5, 0.8, 0.08)`` sets
-            one property range.
+            one property range and ``population__ranges__gripFriction__mature=0.8`` one of its three numbers.
 
         Returns
         -------
@@ -127,9 +127,18 @@ class World:
             obj = getattr(out, part)
             changes = {}
             for path, value in items:
-                if len(path) == 2 and path[0] == "ranges":
+                if len(path) in (2, 3) and path[0] == "ranges":
                     ranges = dict(changes.get("ranges", obj.ranges))
-                    ranges[path[1]] = tuple(value)
+                    if len(path) == 2:
+                        ranges[path[1]] = tuple(value)
+                    else:  # one of (young, mature, scatter)
+                        slots = ("young", "mature", "scatter")
+                        if path[1] not in ranges or path[2] not in slots:
+                            raise InputError(f"Parameter `{key}`: expected ranges__<property>__<young|mature|scatter> "
+                                             f"with a property among {sorted(ranges)}")
+                        entry = list(ranges[path[1]])
+                        entry[slots.index(path[2])] = float(value)
+                        ranges[path[1]] = tuple(entry)
                     changes["ranges"] = ranges
                 elif len(path) == 1 and path[0] in {f.name for f in fields(obj)}:
                     changes[path[0]] = value
@@ -137,6 +146,33 @@ class World:
                     raise InputError(f"Parameter `{part}__{'__'.join(path)}`: {type(obj).__name__} has no such field")
             out = replace(out, **{part: replace(obj, **changes)})
         return out
+
+    def get_parameter(self, key):
+        """A parameter's value by the dotted name :meth:`with_parameters` takes.
+
+        Parameters
+        ----------
+        key : str
+            For example ``"teacher__rotation_rate"`` or ``"population__ranges__petioleLength__mature"``.
+
+        Returns
+        -------
+        object
+        """
+        path = key.split("__")
+        try:
+            if len(path) == 1:
+                return getattr(self, key)
+            obj = getattr(self, path[0])
+            if path[1] == "ranges" and len(path) == 4:
+                return obj.ranges[path[2]][("young", "mature", "scatter").index(path[3])]
+            if path[1] == "ranges" and len(path) == 3:
+                return obj.ranges[path[2]]
+            if len(path) == 2:
+                return getattr(obj, path[1])
+        except (AttributeError, KeyError, ValueError):
+            pass
+        raise InputError(f"Parameter `key`: the world has no parameter {key!r}")
 
     def to_dict(self):
         """The world as plain data (JSON-ready)."""
@@ -225,8 +261,9 @@ def _uncalibrated():
     ranges["petioleLength"] = (0.018, 0.032, 0.08)
     return World(
         name="uncalibrated",
-        teacher=TeacherModel(pull_mode="displacement", coordination="arc", rotation_rate=0.5,
-                             rotation_rate_exponent=-0.4, lift_rate=0.004, lift_rate_exponent=-0.4, k_ref=50.0),
+        teacher=TeacherModel(pull_mode="displacement", coordination="arc", rotation_rate=0.75,
+                             rotation_rate_exponent=-0.25, lift_rate=0.0005, lift_rate_exponent=-1.0, k_ref=50.0,
+                             foreshortening_compensation=0.95, length_perception=0.03, coordination_scatter=0.02),
         population=LeafPopulation(k_min=20.0, k_max=500.0, ranges=ranges),
         procedure=PAPER_PROCEDURE,
         k_bands={"low": (20.0, 60.0), "mid": (60.0, 180.0), "high": (180.0, 550.0)},

@@ -17,6 +17,7 @@ FAST_PARAMETERS = {
     "04_plucking_experiment.ipynb": {"n_monte_carlo": 24, "n_workers": 0, "sensitivity_leaves": 3,
                                      "sensitivity_levels": {"sensor_noise": [0.0, 3.0], "grip_force": [6.0],
                                                             "teacher_variability": [2.0], "step": [0.02]}},
+    "05_calibration.ipynb": {"n_measure": 8, "n_mechanisms": 4, "robust_seeds": [1]},
 }
 
 
