@@ -19,7 +19,7 @@ draw. The factors:
 =======================  ===================================================================================
 
 For each condition the reference strategy (the paper's proposal) is compared with each other one by the paired
-McNemar test on success (:func:`~tea_cosim.experiment.mcnemar_test`): it *wins* when its success rate is higher
+McNemar test on success (:func:`~tea_cosim.statistics.mcnemar_test`): it *wins* when its success rate is higher
 and ``p < alpha``, *loses* when lower and ``p < alpha``, and *ties* otherwise. All of it is simulated.
 """
 
@@ -28,8 +28,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .errors import InputError
-from .experiment import (PAPER_STRATEGIES, TrialSetup, mcnemar_test, outcome_rates, ranking, resolve_strategies,
-                         run_trials)
+from .experiment import PAPER_STRATEGIES, run_trials
+from .statistics import mcnemar_test, outcome_rates, ranking
+from .trial_setup import TrialSetup, resolve_strategies
 from .population import LeafPopulation
 
 __all__ = ["FACTORS", "DEFAULT_LEVELS", "SensitivityResult", "sensitivity_study", "teach_and_learn",
@@ -105,7 +106,7 @@ def teach_and_learn(seed=0, teacher_model=None, cosim=None, learn_options=None):
     -------
     (tea_cosim.teacher.DemonstrationSet, tea_cosim.motion.PluckingModel)
     """
-    from .experiment import get_cosimulation
+    from .trial_setup import get_cosimulation
     from .motion import PluckingModel
     from .teacher import SimulatedTeacher, TeacherModel, teach_default_set
 
