@@ -23,6 +23,11 @@ __all__ = [
     "ranking_text",
     "stiffness_outcomes",
     "paper_fig8_statements",
+    "statements_text",
+    "comparison_sentence",
+    "experiment_summary",
+    "rankings_by_condition",
+    "verdict_table",
     "representative_trial",
 ]
 
@@ -398,6 +403,161 @@ def paper_fig8_statements(table, paper_trials=20, several=3):
         f"Y + Z has several (>= {several} in {paper_trials}) partial successes": bool(p["y_z"] * paper_trials >= several),
         f"Z has several (>= {several} in {paper_trials}) failures": bool(f["z"] * paper_trials >= several),
     }
+
+
+def statements_text(statements):
+    """Statements and whether they hold, one a line: ``"         holds: ..."`` or ``"does NOT hold: ..."``.
+
+    Parameters
+    ----------
+    statements : dict of str to bool
+        For example :func:`paper_fig8_statements`'s result.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(statements_text({"a": True, "b": False}))
+             holds: a
+     does NOT hold: b
+    """
+    return "\n".join(f"{'holds' if holds else 'does NOT hold':>14}: {claim}" for claim, holds in statements.items())
+
+
+def comparison_sentence(test, alpha=0.05):
+    """One sentence saying what a paired test found: significantly more, fewer, or no significant difference,
+    with the two rates, the discordant leaves and the p-value.
+
+    Parameters
+    ----------
+    test : dict
+        :func:`mcnemar_test`'s result.
+    alpha : float
+        Significance level, in (0, 1).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> comparison_sentence(mcnemar_test(_example_table(), "A", "B"))
+    'A and B do not differ significantly on success (75.0% vs 25.0%; 2 leaves A only, 0 B only; exact p = 0.5)'
+    """
+    missing = [k for k in ("a", "b", "outcome", "rate_a", "rate_b", "a_only", "b_only", "difference", "p_value")
+               if k not in test]
+    if missing:
+        raise InputError(f"Parameter `test`: missing {missing} (expected the result of mcnemar_test)")
+    if not 0 < alpha < 1:
+        raise InputError(f"Parameter `alpha`: must lie in (0, 1), got {alpha!r}")
+    numbers = (f"({test['rate_a']:.1%} vs {test['rate_b']:.1%}; {test['a_only']} leaves {test['a']} only, "
+               f"{test['b_only']} {test['b']} only; exact p = {test['p_value']:.3g})")
+    if test["p_value"] >= alpha or test["difference"] == 0:
+        return f"{test['a']} and {test['b']} do not differ significantly on {test['outcome']} {numbers}"
+    word = "more" if test["difference"] > 0 else "fewer"
+    if test["outcome"] == "success":
+        return f"{test['a']} plucks significantly {word} leaves than {test['b']} {numbers}"
+    return f"{test['a']} has significantly {word} {test['outcome']} outcomes than {test['b']} {numbers}"
+
+
+def experiment_summary(trials, monte_carlo, strategies=None, reference="probabilistic"):
+    """The headline numbers of the experiment: a paper-sized run's counts and a Monte Carlo's rates, tests,
+    ranking and the paper's statements, as plain values (what notebook 04 reports to ``summary.json``).
+
+    Parameters
+    ----------
+    trials : pandas.DataFrame
+        The paper-sized run (from :func:`~tea_cosim.experiment.run_trials`).
+    monte_carlo : pandas.DataFrame
+        The Monte Carlo run, with the four strategies of the paper.
+    strategies : sequence of str, optional
+        Which strategies, in which order; those of ``monte_carlo`` by default.
+    reference : str
+        The strategy the paired tests compare every other one with.
+
+    Returns
+    -------
+    dict
+        ``n_trials`` and ``n_monte_carlo`` (leaves), ``counts_20`` (strategy to outcome counts of ``trials``),
+        ``rates_mc`` (strategy to outcome rates of ``monte_carlo``), ``mcnemar_mc`` (opponent to ``difference``
+        and ``p_value`` of :func:`mcnemar_test` on success), ``ranking_mc`` (best first) and
+        ``paper_statements_holding_mc`` (:func:`paper_fig8_statements`).
+    """
+    for name, table in (("trials", trials), ("monte_carlo", monte_carlo)):
+        try:
+            _check_table(table, ("leaf", "strategy", "outcome"))
+        except InputError as exc:
+            raise InputError(str(exc).replace("Parameter `table`", f"Parameter `{name}`")) from None
+    strategies = _strategy_order(monte_carlo) if strategies is None else list(strategies)
+    counts, ranks = outcome_table(trials), ranking(monte_carlo)
+    tests = [mcnemar_test(monte_carlo, reference, s) for s in strategies if s != reference]
+    return {
+        "n_trials": int(trials["leaf"].nunique()),
+        "counts_20": {s: {o: int(counts.loc[s, o]) for o in OUTCOMES} for s in strategies},
+        "n_monte_carlo": int(monte_carlo["leaf"].nunique()),
+        "rates_mc": {s: {o: float(ranks.loc[s, o]) for o in OUTCOMES} for s in strategies},
+        "mcnemar_mc": {t["b"]: {"difference": t["difference"], "p_value": t["p_value"]} for t in tests},
+        "ranking_mc": list(ranks.index),
+        "paper_statements_holding_mc": paper_fig8_statements(monte_carlo),
+    }
+
+
+def rankings_by_condition(ranks):
+    """The ranking of every condition of a sensitivity study, as text (:func:`ranking_text`).
+
+    Parameters
+    ----------
+    ranks : pandas.DataFrame
+        :attr:`tea_cosim.sweep.SensitivityResult.ranks` (``condition``, ``strategy``, ``rank``).
+
+    Returns
+    -------
+    pandas.Series
+        Index ``condition`` (in the study's order), named ``"ranking (best first; = a tie)"``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> ranks = pd.DataFrame({"condition": ["baseline", "baseline", "x = 1", "x = 1"],
+    ...                       "strategy": ["a", "b", "a", "b"], "rank": [1, 2, 1, 1]})
+    >>> rankings_by_condition(ranks).to_dict()
+    {'baseline': 'a > b', 'x = 1': 'a = b'}
+    """
+    import pandas as pd
+
+    if not isinstance(ranks, pd.DataFrame) or not {"condition", "strategy", "rank"} <= set(ranks.columns):
+        raise InputError("Parameter `ranks`: expected a DataFrame with columns `condition`, `strategy` and `rank`")
+    order = {c: ranking_text(g) for c, g in ranks.groupby("condition", sort=False)}
+    return pd.Series(order, name="ranking (best first; = a tie)").rename_axis("condition")
+
+
+def verdict_table(comparisons):
+    """A sensitivity study's verdicts as a table: one row per condition, one column per opponent, each cell
+    ``"wins (62% vs 48%, p = 0.003)"``.
+
+    Parameters
+    ----------
+    comparisons : pandas.DataFrame
+        :attr:`tea_cosim.sweep.SensitivityResult.comparisons` (``condition``, ``opponent``, ``verdict``,
+        ``rate_reference``, ``rate_opponent``, ``p_value``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``condition`` (in the study's order), columns the opponents.
+    """
+    import pandas as pd
+
+    need = {"condition", "opponent", "verdict", "rate_reference", "rate_opponent", "p_value"}
+    if not isinstance(comparisons, pd.DataFrame) or not need <= set(comparisons.columns):
+        raise InputError(f"Parameter `comparisons`: expected a DataFrame with columns {sorted(need)}")
+    c = comparisons
+    cells = c.assign(cell=[f"{v} ({a:.0%} vs {b:.0%}, p = {p:.2g})" for v, a, b, p in
+                           zip(c["verdict"], c["rate_reference"], c["rate_opponent"], c["p_value"])])
+    return cells.pivot(index="condition", columns="opponent", values="cell").reindex(
+        index=list(dict.fromkeys(c["condition"])))
 
 
 def representative_trial(table, k, strategy="probabilistic", outcome="success"):
