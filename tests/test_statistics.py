@@ -147,3 +147,60 @@ class TestRepresentativeTrial:
     def test_bad_k(self):
         with pytest.raises(InputError, match="Parameter `k`"):
             st.representative_trial(crafted({"A": ["success"]}), -1.0)
+
+
+class TestSentences:
+    def test_comparison_sentence_follows_the_test(self):
+        table = crafted({"A": ["success"] * 12, "B": ["failure"] * 12})
+        more = st.mcnemar_test(table, "A", "B")
+        assert st.comparison_sentence(more).startswith("A plucks significantly more leaves than B (100.0% vs 0.0%; "
+                                                       "12 leaves A only, 0 B only; exact p = 0.000488)")
+        assert st.comparison_sentence(st.mcnemar_test(table, "B", "A")).startswith("B plucks significantly fewer")
+        fail = st.mcnemar_test(table, "B", "A", outcome="failure")
+        assert st.comparison_sentence(fail).startswith("B has significantly more failure outcomes than A")
+        assert "do not differ" in st.comparison_sentence(more, alpha=1e-4)
+        with pytest.raises(InputError, match="Parameter `alpha`"):
+            st.comparison_sentence(more, alpha=1.5)
+        with pytest.raises(InputError, match="Parameter `test`"):
+            st.comparison_sentence({"a": "A"})
+
+    def test_statements_text(self):
+        assert st.statements_text({"x": True, "y": False}).splitlines() == ["         holds: x", " does NOT hold: y"]
+
+
+PAPER = ("probabilistic", "non_probabilistic", "y_z", "z")
+
+
+def test_experiment_summary_is_the_statistics_of_the_two_tables():
+    small = crafted(dict(zip(PAPER, (["success", "failure"], ["partial", "success"], ["partial"] * 2, ["failure"] * 2))))
+    outcomes = (["success"] * 7 + ["failure"], ["success"] * 4 + ["partial"] * 4, ["partial"] * 8, ["failure"] * 8)
+    mc = crafted(dict(zip(PAPER, outcomes)))
+    s = st.experiment_summary(small, mc)
+    assert (s["n_trials"], s["n_monte_carlo"]) == (2, 8)
+    assert s["counts_20"]["non_probabilistic"] == {"success": 1, "partial": 1, "failure": 0}
+    assert s["rates_mc"]["probabilistic"] == {"success": 7 / 8, "partial": 0.0, "failure": 1 / 8}
+    assert s["ranking_mc"] == list(PAPER)
+    assert s["mcnemar_mc"]["z"] == {k: st.mcnemar_test(mc, "probabilistic", "z")[k] for k in ("difference", "p_value")}
+    assert s["paper_statements_holding_mc"] == st.paper_fig8_statements(mc)
+    with pytest.raises(InputError, match="Parameter `monte_carlo`"):
+        st.experiment_summary(small, mc.drop(columns="leaf"))
+
+
+class TestSensitivityTables:
+    def test_rankings_by_condition_keep_the_studys_order(self):
+        ranks = pd.DataFrame({"condition": ["z = 1"] * 2 + ["baseline"] * 2, "strategy": ["a", "b"] * 2,
+                              "rank": [2, 1, 1, 2]})
+        order = st.rankings_by_condition(ranks)
+        assert list(order.index) == ["z = 1", "baseline"] and order["z = 1"] == "b > a"
+        with pytest.raises(InputError, match="Parameter `ranks`"):
+            st.rankings_by_condition(ranks.drop(columns="condition"))
+
+    def test_verdict_table(self):
+        c = pd.DataFrame({"condition": ["x = 2", "x = 2", "baseline", "baseline"], "opponent": ["b", "c"] * 2,
+                          "verdict": ["wins", "ties", "ties", "loses"], "rate_reference": [0.62, 0.5, 0.5, 0.1],
+                          "rate_opponent": [0.48, 0.5, 0.5, 0.3], "p_value": [0.003, 1.0, 1.0, 0.04]})
+        table = st.verdict_table(c)
+        assert list(table.index) == ["x = 2", "baseline"] and list(table.columns) == ["b", "c"]
+        assert table.loc["x = 2", "b"] == "wins (62% vs 48%, p = 0.003)"
+        with pytest.raises(InputError, match="Parameter `comparisons`"):
+            st.verdict_table(c.drop(columns="verdict"))
