@@ -21,6 +21,7 @@ from .motion import Strategy, get_strategy
 
 __all__ = ["TrialSetup", "get_cosimulation", "leaf_streams", "resolve_strategies"]
 
+
 @dataclass(frozen=True)
 class TrialSetup:
     """The machine every trial runs on: the same for every leaf and strategy of a run.
