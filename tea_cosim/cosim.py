@@ -19,7 +19,7 @@ import numpy as np
 
 from ._validation import as_finite_array, check_positive
 from .errors import FMICallError, InputError, TeaCosimError
-from .outcome import Outcome, classify
+from .outcome import LEAF_RULES, Outcome, OutcomeRules
 
 __all__ = [
     "Reference",
@@ -34,6 +34,8 @@ __all__ = [
 
 POSE_NAMES = ("y", "z", "theta_x")
 _POSE_UNITS = ("m", "m", "rad")
+_WRENCH_NAMES = ("Fy", "Fz", "Mx")
+_WRENCH_UNITS = ("N", "N", "N.m")
 
 
 class CoSimulationError(TeaCosimError):
@@ -203,11 +205,14 @@ class TrialRecord:
     units : dict of str to str
         Unit of each column.
     stop_reason : str
-        ``"detached"``, ``"torn"``, ``"pulledOut"`` or ``"end of motion"``.
+        The flag that ended the trial (for the leaf ``"detached"``, ``"torn"`` or ``"pulledOut"``),
+        ``"end of motion"`` or ``"error"``.
     parameters : dict
         The plant parameters of the trial.
     flags : tuple of str
         Names of the plant's flag columns in ``data``.
+    rules : tea_cosim.outcome.OutcomeRules
+        Which outputs decide :attr:`outcome` and :attr:`quality` (the leaf's by default).
     """
 
     data: dict
@@ -215,12 +220,23 @@ class TrialRecord:
     stop_reason: str
     parameters: dict = field(default_factory=dict)
     flags: tuple = ("detached", "torn", "pulledOut")
+    rules: OutcomeRules = LEAF_RULES
 
     @property
     def outcome(self):
-        """:class:`~tea_cosim.outcome.Outcome` from the plant's final flags."""
-        d = self.data
-        return classify(bool(d["detached"][-1]), bool(d["torn"][-1]), bool(d["pulledOut"][-1]))
+        """:class:`~tea_cosim.outcome.Outcome` from the plant's outputs, by :attr:`rules`."""
+        return self.rules.outcome(self.data)
+
+    @property
+    def first_event(self):
+        """``(name, time)`` of the earliest event of :attr:`rules`, or ``(None, None)``."""
+        return self.rules.first_event(self.data)
+
+    @property
+    def quality(self):
+        """Harvest-quality label (for the leaf ``"Oritsumi"`` or ``"Kakitsumi"``) or None: see
+        :class:`~tea_cosim.outcome.QualityRule`."""
+        return self.rules.quality_of(self.data)
 
     def __len__(self):
         return len(self.data["time"])
@@ -246,6 +262,9 @@ class CoSimulation:
     step : float
         Communication step with the plant (s). Either a divisor of the arm's control period (10 ms) or a
         whole multiple of it.
+    rules : tea_cosim.outcome.OutcomeRules, optional
+        How a record's outcome and quality are read from the plant's outputs; the leaf's
+        (:data:`~tea_cosim.outcome.LEAF_RULES`) by default. Its event outputs must be among the plant's.
 
     Examples
     --------
@@ -257,7 +276,7 @@ class CoSimulation:
     >>> record.outcome                                                    # doctest: +SKIP
     """
 
-    def __init__(self, plant=None, arm=None, step=0.01):
+    def __init__(self, plant=None, arm=None, step=0.01, rules=None):
         from .plant import Plant
         from .robot import Jaco2
 
@@ -276,14 +295,25 @@ class CoSimulation:
                 raise InputError(f"Parameter `step`: {step} s must be a whole multiple of the control period {control} s")
             self.robot_period, self.substeps = self.step, 1
         sig = self.plant.signals
-        self._wrench_index = np.array(sig.wrench_index)
+        if rules is not None and not isinstance(rules, OutcomeRules):
+            raise InputError(f"Parameter `rules`: expected an OutcomeRules, got {type(rules).__name__}")
+        self.rules = (LEAF_RULES if rules is None else rules).check_outputs(sig.outputs + sig.flags)
+        # a wrench component the FMU does not give stays 0 for the arm
+        self._wrench_slots = np.array([j for j, i in enumerate(sig.wrench_index) if i is not None], dtype=int)
+        self._wrench_index = np.array([i for i in sig.wrench_index if i is not None], dtype=int)
+        self._measured_names = tuple(w or d for w, d in zip(sig.wrench, _WRENCH_NAMES))
         self._flag_names = tuple(sig.flags)
         self._output_names = tuple(sig.outputs)
+
+    def _wrench(self, out):
+        wrench = np.zeros(3)
+        wrench[self._wrench_slots] = out[self._wrench_index]
+        return wrench
 
     def _columns(self):
         cols = ["time"] + [f"ref_{n}" for n in POSE_NAMES] + [f"pose_{n}" for n in POSE_NAMES]
         cols += [f"q{i}" for i in range(1, 7)] + list(self._output_names)
-        cols += [f"measured_{w}" for w in self.plant.signals.wrench] + list(self._flag_names)
+        cols += [f"measured_{w}" for w in self._measured_names] + list(self._flag_names)
         return cols
 
     def _units(self):
@@ -293,8 +323,8 @@ class CoSimulation:
         units.update({f"q{i}": "rad" for i in range(1, 7)})
         for name in self._output_names:
             units[name] = self.plant.model_description_unit(name)
-        for w in self.plant.signals.wrench:
-            units[f"measured_{w}"] = units[w]
+        for w, default_unit in zip(self._measured_names, _WRENCH_UNITS):
+            units[f"measured_{w}"] = units.get(w, default_unit)
         units.update({f: "1" for f in self._flag_names})
         return units
 
@@ -341,7 +371,7 @@ class CoSimulation:
         plant.reset(**leaf)
         state = arm.reset(0 if random_state is None else random_state)
         out = plant.read_outputs()
-        wrench = out[self._wrench_index].copy()
+        wrench = self._wrench(out)
         pose0 = state.displacement.copy()
         table[0, c_pose:c_pose + 3] = pose0
         table[0, c_q:c_q + 6] = state.q
@@ -369,7 +399,7 @@ class CoSimulation:
                     plant.step(h, p[0], p[1], p[2], vel[0], vel[1], vel[2])
                 out = plant.read_outputs()
                 flags = plant.read_flags_array()
-                wrench = out[self._wrench_index].copy()
+                wrench = self._wrench(out)
                 row = table[k + 1]
                 row[0] = times[k + 1]
                 row[c_pose:c_pose + 3] = pose1
@@ -401,12 +431,12 @@ class CoSimulation:
         for f in self._flag_names:
             data[f] = data[f] > 0.5
         return TrialRecord(data=data, units=self._units(), stop_reason=reason, parameters=dict(leaf),
-                           flags=self._flag_names)
+                           flags=self._flag_names, rules=self.rules)
 
 
 def step_size_study(reference, leaf=None, steps=(0.001, 0.002, 0.005, 0.01, 0.02), random_state=0, plant=None,
-                    arm=None):
-    """Outcome, event time and peak pull against the communication step.
+                    arm=None, rules=None):
+    """Outcome, event time and peak force against the communication step.
 
     Parameters
     ----------
@@ -418,28 +448,26 @@ def step_size_study(reference, leaf=None, steps=(0.001, 0.002, 0.005, 0.01, 0.02
         The same seed for every step, so only the step differs.
     plant, arm : optional
         Shared instances (opened once).
+    rules : tea_cosim.outcome.OutcomeRules, optional
+        The events and the force compared (its ``force`` times ``force_sign``); the leaf's by default, whose
+        force is the pull ``-Fz``.
 
     Returns
     -------
     list of dict
-        One per step: ``step``, ``outcome`` (label), ``stop_reason``, ``event_time`` (s or None) and
-        ``peak_pull`` (N).
+        One per step: ``step``, ``outcome`` (label), ``stop_reason``, ``event_time`` (s of the first event, or
+        None) and ``peak_pull`` (the peak of the rules' force, in its unit: N for the leaf).
     """
     rows = []
     for step in steps:
-        cosim = CoSimulation(plant=plant, arm=arm, step=step)
+        cosim = CoSimulation(plant=plant, arm=arm, step=step, rules=rules)
         plant, arm = cosim.plant, cosim.arm
         rec = cosim.run(reference, leaf=leaf, random_state=random_state)
-        event_time = None
-        for f in rec.flags:
-            if rec.data[f].any():
-                te = float(rec.data["time"][np.argmax(rec.data[f])])
-                event_time = te if event_time is None else min(event_time, te)
         rows.append({
             "step": float(step),
             "outcome": Outcome(rec.outcome).label,
             "stop_reason": rec.stop_reason,
-            "event_time": event_time,
-            "peak_pull": float(np.max(-rec.data["Fz"])),
+            "event_time": rec.first_event[1],
+            "peak_pull": cosim.rules.peak_force(rec.data),
         })
     return rows

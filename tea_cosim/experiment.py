@@ -39,7 +39,7 @@ from ._atomic import write_atomic
 from .cosim import CoSimulation, CoSimulationError, StopCondition
 from .errors import InputError, TeaCosimError
 from .motion import PluckingModel, Strategy, get_strategy
-from .outcome import Outcome, first_event
+from .outcome import Outcome
 from .population import Leaf, LeafPopulation
 
 __all__ = [
@@ -317,7 +317,7 @@ def trial_summary(record, motion):
     """
     d = record.data
     nan = float("nan")
-    event, t_event = first_event(d["time"], d["detached"], d["torn"], d["pulledOut"])
+    event, t_event = record.first_event
     at = int(np.searchsorted(d["time"], t_event)) if event is not None else len(d["time"]) - 1
 
     def last(name):
@@ -328,6 +328,7 @@ def trial_summary(record, motion):
 
     return {
         "outcome": Outcome(record.outcome).label,
+        "quality": record.quality or "",  # Oritsumi / Kakitsumi for a success, "" otherwise (see outcome.py)
         "stop_reason": record.stop_reason,
         "first_event": "none" if event is None else event,
         "event_time": nan if t_event is None else float(t_event),
@@ -455,7 +456,8 @@ def run_trials(model, n_leaves, strategies=PAPER_STRATEGIES, population=None, se
         One row per leaf and strategy, sorted by leaf then in the strategies' order. Columns: ``leaf``,
         ``maturity``, ``branch_k`` and ``true_k`` (N/m, the branch and the branch in series with the petiole),
         ``measured_k``, ``measured_k_se`` (N/m), ``measurement_force_limited``, ``measurement_attempts``,
-        ``strategy``, ``outcome`` (``success``/``partial``/``failure``), ``stop_reason``, ``first_event``
+        ``strategy``, ``outcome`` (``success``/``partial``/``failure``), ``quality`` (``Oritsumi``/``Kakitsumi``
+        for a success when the FMU reports ``fractureBendingShare``, else empty), ``stop_reason``, ``first_event``
         (flag name or ``none``), ``event_time`` (s, NaN if none), ``peak_pull`` (N, the largest -Fz),
         ``peak_lateral_grip_force`` (N), ``theta_x_at_event`` (rad, the hand's rotation at the first event, or at
         the end), ``final_petiole_damage``, ``final_tear_damage``, ``final_slip`` (m), ``motion_steps`` (T at

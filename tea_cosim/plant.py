@@ -16,6 +16,7 @@ Examples
 """
 
 import ctypes
+import operator
 import shutil
 import tempfile
 import weakref
@@ -27,7 +28,7 @@ import numpy as np
 from .errors import FMICallError, FMUError, InputError
 from .modelica.build import check_fmu, default_fmu_path
 
-__all__ = ["Plant", "SignalMap", "INPUTS", "OUTPUTS", "FLAGS", "LEAF_PARAMETERS"]
+__all__ = ["Plant", "SignalMap", "SignalMapError", "INPUTS", "OUTPUTS", "FLAGS", "LEAF_PARAMETERS"]
 
 #: Real inputs of the plant, in the order :meth:`Plant.step` sets them.
 INPUTS = ("y", "z", "thetaX", "dz")
@@ -49,22 +50,83 @@ LEAF_PARAMETERS = (
 _STATUS_OK_MAX = 1  # fmi2OK, fmi2Warning
 
 
+class SignalMapError(InputError, FMUError):
+    """A :class:`SignalMap` names a variable the FMU does not have, or has with another causality or type.
+
+    Both an :class:`~tea_cosim.errors.InputError` (the map is a parameter) and an
+    :class:`~tea_cosim.errors.FMUError` (the FMU lacks the variable).
+    """
+
+
+_HAND = ("y", "z", "theta_x")
+
+
+def _names(value, what, slots=None):
+    """A tuple of names (None allowed in the fixed-size hand slots)."""
+    if isinstance(value, str) or not isinstance(value, (tuple, list)):
+        raise InputError(f"Parameter `signals`: {what} must be a tuple of names, got {value!r}")
+    value = tuple(value)
+    if slots is not None and len(value) != slots:
+        raise InputError(f"Parameter `signals`: pose, pose_rate and wrench each need 3 entries (None where the "
+                         f"FMU takes or gives none); {what} has {len(value)}")
+    for v in value:
+        if not (isinstance(v, str) and v) and not (slots is not None and v is None):
+            raise InputError(f"Parameter `signals`: {what} must hold non-empty variable names"
+                             + (" or None" if slots else "") + f", got {v!r}")
+    return value
+
+
+def _duplicates(names):
+    seen, dup = set(), []
+    for n in names:
+        if n is not None and n in seen and n not in dup:
+            dup.append(n)
+        seen.add(n)
+    return dup
+
+
 @dataclass(frozen=True)
 class SignalMap:
-    """Which FMU variables carry the robot's signals: data, so that another FMU can be plugged in.
+    """Which FMU variables the co-simulation sets and reads, by name: data, so that any FMU can be plugged in.
+
+    The map is checked on its own when built (shapes, duplicates, the hand's slots among the inputs) and against
+    the FMU's model description when a :class:`Plant` opens it (every name exists with the right causality and
+    type). The defaults are the project leaf's; :meth:`generic` and :meth:`from_model_description` build maps
+    for other FMUs.
 
     Parameters
     ----------
-    pose : tuple of 3 str
-        Real inputs fed the hand's (y, z, theta_x) displacement from the grasp pose.
+    pose : tuple of 3 (str or None)
+        The Real inputs fed the hand's (y, z, theta_x) displacement from the grasp pose, None where the FMU takes
+        none.
     pose_rate : tuple of 3 (str or None)
         Real inputs fed the rates of (y, z, theta_x), or None where the FMU takes none.
     outputs : tuple of str
         Real outputs read after every step; :meth:`Plant.read_outputs` returns them in this order.
-    wrench : tuple of 3 str
-        The outputs, among ``outputs``, that are the reaction (Fy, Fz, Mx) on the hand.
+    wrench : tuple of 3 (str or None)
+        The outputs, among ``outputs``, that are the reaction (Fy, Fz, Mx) on the hand, None where the FMU gives
+        none (the arm then feels 0 there).
     flags : tuple of str
-        Boolean outputs that say how the leaf came off (any of them ends the load path).
+        Boolean outputs (for the leaf, how it came off: any of them ends the load path).
+    inputs : tuple of str, optional
+        Every Real input the master sets, in the order :meth:`Plant.step_inputs` takes them. By default the
+        non-None names of ``pose`` then ``pose_rate``; inputs beyond those are held at the value last given to
+        :meth:`Plant.step_inputs` (their start value after :meth:`Plant.reset`).
+
+    Raises
+    ------
+    InputError
+        For a malformed entry, a name given twice (among the inputs, or among the outputs and flags), or a pose,
+        rate or wrench name missing from ``inputs`` / ``outputs``.
+
+    Examples
+    --------
+    A plant driven by one position, giving back one force and one flag, stepped by the robot's vertical motion:
+
+    >>> signals = SignalMap(pose=(None, "u", None), pose_rate=(None, None, None), outputs=("x", "F"),
+    ...                     wrench=(None, "F", None), flags=("over",))
+    >>> signals.inputs
+    ('u',)
     """
 
     pose: tuple = ("y", "z", "thetaX")
@@ -72,23 +134,126 @@ class SignalMap:
     outputs: tuple = OUTPUTS
     wrench: tuple = ("Fy", "Fz", "Mx")
     flags: tuple = FLAGS
+    inputs: tuple | None = None
 
     def __post_init__(self):
-        if len(self.pose) != 3 or len(self.pose_rate) != 3 or len(self.wrench) != 3:
-            raise InputError("Parameter `signals`: pose, pose_rate and wrench each need 3 entries")
-        missing = [w for w in self.wrench if w not in self.outputs]
+        pose = _names(self.pose, "pose", 3)
+        rate = _names(self.pose_rate, "pose_rate", 3)
+        wrench = _names(self.wrench, "wrench", 3)
+        outputs = _names(self.outputs, "outputs")
+        flags = _names(self.flags, "flags")
+        hand = [n for n in pose + rate if n is not None]
+        inputs = tuple(hand) if self.inputs is None else _names(self.inputs, "inputs")
+        for what, names in (("inputs", inputs), ("outputs and flags", outputs + flags),
+                            ("pose and pose_rate", pose + rate), ("wrench", wrench)):
+            dup = _duplicates(names)
+            if dup:
+                raise InputError(f"Parameter `signals`: {what} name {dup} more than once")
+        missing = [n for n in hand if n not in inputs]
+        if missing:
+            raise InputError(f"Parameter `signals`: pose inputs {missing} are not among `inputs`")
+        missing = [w for w in wrench if w is not None and w not in outputs]
         if missing:
             raise InputError(f"Parameter `signals`: wrench outputs {missing} are not among `outputs`")
+        for name, value in (("pose", pose), ("pose_rate", rate), ("wrench", wrench), ("outputs", outputs),
+                            ("flags", flags), ("inputs", inputs)):
+            object.__setattr__(self, name, value)
 
-    @property
-    def inputs(self):
-        """All Real inputs the master sets, in the order :meth:`Plant.step` fills them."""
-        return tuple(self.pose) + tuple(r for r in self.pose_rate if r is not None)
+    @classmethod
+    def generic(cls, inputs=(), outputs=(), flags=()):
+        """A map with no hand: the inputs are set by :meth:`Plant.step_inputs`, nothing feeds the arm.
+
+        Parameters
+        ----------
+        inputs : tuple of str
+            Real inputs, in the order :meth:`Plant.step_inputs` takes them.
+        outputs : tuple of str
+            Real outputs to read.
+        flags : tuple of str
+            Boolean outputs to read.
+
+        Returns
+        -------
+        SignalMap
+        """
+        none = (None, None, None)
+        return cls(pose=none, pose_rate=none, outputs=outputs, wrench=none, flags=flags, inputs=inputs)
+
+    @classmethod
+    def from_model_description(cls, model_description):
+        """Every Real input, Real output and Boolean output of an FMU, in its order, with no hand.
+
+        Parameters
+        ----------
+        model_description : fmpy.model_description.ModelDescription
+            The FMU's model description (``fmpy.read_model_description``).
+
+        Returns
+        -------
+        SignalMap
+        """
+        variables = model_description.modelVariables
+        pick = lambda causality, kind: tuple(v.name for v in variables  # noqa: E731
+                                             if v.causality == causality and v.type == kind)
+        return cls.generic(inputs=pick("input", "Real"), outputs=pick("output", "Real"),
+                           flags=pick("output", "Boolean"))
+
+    def check(self, model_description, fmu_name="the FMU"):
+        """Raise :class:`SignalMapError` unless every name is a variable of the FMU of the right kind.
+
+        Parameters
+        ----------
+        model_description : fmpy.model_description.ModelDescription
+            The FMU's model description.
+        fmu_name : str
+            The FMU's name in the messages.
+
+        Returns
+        -------
+        SignalMap
+            This map.
+
+        Raises
+        ------
+        SignalMapError
+            Naming the variable and listing the FMU's variables of that causality and type.
+        """
+        variables = {v.name: v for v in model_description.modelVariables}
+        wanted = [(n, "input", "Real") for n in self.inputs] + [(n, "output", "Real") for n in self.outputs]
+        wanted += [(n, "output", "Boolean") for n in self.flags]
+        for name, causality, kind in wanted:
+            var = variables.get(name)
+            if var is not None and var.causality == causality and var.type == kind:
+                continue
+            same = [v.name for v in model_description.modelVariables if v.causality == causality and v.type == kind]
+            listing = ", ".join(same) if same else "none"
+            if var is None:
+                why = "(SignalMap names it)"
+            elif var.causality != causality:
+                why = f"({name!r} is {_article(var.causality)} {var.causality})"
+            else:
+                why = f"({name!r} is a {var.type} {causality})"
+            label = "Boolean output" if kind == "Boolean" else causality
+            raise SignalMapError(f"Parameter `signals`: {fmu_name} has no {label} named {name!r} {why}; its "
+                                 f"{kind} {causality}s are {listing}")
+        return self
 
     @property
     def wrench_index(self):
-        """Positions of the wrench within ``outputs``."""
-        return [self.outputs.index(w) for w in self.wrench]
+        """Positions of the wrench within ``outputs`` (None where the map gives no wrench component)."""
+        return [None if w is None else self.outputs.index(w) for w in self.wrench]
+
+
+def _article(word):
+    return "an" if word[:1] in "aeiou" else "a"
+
+
+def _getter(indices):
+    """A function picking ``indices`` out of a tuple, always as a tuple (itemgetter alone unpacks one)."""
+    if len(indices) == 1:
+        k = indices[0]
+        return lambda values: (values[k],)
+    return operator.itemgetter(*indices) if indices else (lambda values: ())
 
 
 def _cleanup(slave_ref, tmpdir):
@@ -119,7 +284,10 @@ class Plant:
     instance_name : str
         Name the FMU uses in its log messages.
     signals : SignalMap, optional
-        Names of the FMU variables that carry the robot's signals; the project FMU's by default.
+        Names of the FMU variables the master sets and reads, checked against the FMU's model description
+        (:class:`SignalMapError` for a missing name, a wrong causality or type). By default the leaf's map if
+        the FMU has the leaf's variables, else :meth:`SignalMap.from_model_description` (every Real input,
+        Real output and Boolean output, no hand).
 
     Attributes
     ----------
@@ -136,8 +304,7 @@ class Plant:
         from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
 
         self.fmu_path = Path(fmu_path or default_fmu_path())
-        self.signals = SignalMap() if signals is None else signals
-        if not isinstance(self.signals, SignalMap):
+        if signals is not None and not isinstance(signals, SignalMap):
             raise InputError(f"Parameter `signals`: expected a SignalMap, got {type(signals).__name__}")
         if not self.fmu_path.is_file():
             raise FMUError(f"Parameter `fmu_path`: FMU missing: {self.fmu_path} does not exist")
@@ -153,18 +320,20 @@ class Plant:
             raise FMUError(f"FMU {self.fmu_path} offers no Co-Simulation interface")
         self.model_description = md
         self._vars = {v.name: v for v in md.modelVariables}
-        sig = self.signals
-        expected = [(n, "input") for n in sig.inputs] + [(n, "output") for n in sig.outputs + sig.flags]
-        for name, causality in expected:
-            var = self._vars.get(name)
-            if var is None or var.causality != causality:
-                raise FMUError(f"FMU {self.fmu_path.name} has no {causality} named {name!r} "
-                               f"(SignalMap names it); its {causality}s are "
-                               + ", ".join(v.name for v in md.modelVariables if v.causality == causality))
+        if signals is None:
+            # the leaf's map when the FMU has the leaf's signals, else every Real input and output it has
+            try:
+                signals = SignalMap().check(md)
+            except SignalMapError:
+                signals = SignalMap.from_model_description(md)
+        self.signals = sig = signals.check(md, self.fmu_path.name)
         self.parameter_defaults = {
             v.name: float(v.start) for v in md.modelVariables
             if v.causality == "parameter" and v.type == "Real" and v.name != "internalStepSize"
+            and v.start is not None
         }
+        self._input_starts = [float(self._vars[n].start) if self._vars[n].start is not None else 0.0
+                              for n in sig.inputs]
         self._interpolates = bool(md.coSimulation.canInterpolateInputs)
         self._tmpdir = tempfile.mkdtemp(prefix="tea_plant_")
         try:
@@ -196,17 +365,31 @@ class Plant:
         self._fn = self._slave._functions
         self._component = self._slave.component
         vr = lambda names: (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])  # noqa: E731
-        self._vr_inputs = vr(sig.inputs)
+        # internally the inputs the hand drives come first, so that step() fills them with one slice
+        # assignment: (y, z, theta_x, vy, vz, wx)[source] for each
+        hand = [(n, j) for j, n in enumerate(sig.pose) if n is not None]
+        hand += [(n, 3 + j) for j, n in enumerate(sig.pose_rate) if n is not None]
+        self._input_order = [n for n, _ in hand] + [n for n in sig.inputs if n not in dict(hand)]
+        self._input_slot = {n: i for i, n in enumerate(self._input_order)}
+        self._n_hand = len(hand)
+        self._hand_values = _getter([src for _, src in hand])
+        self._vr_inputs = vr(self._input_order)
         self._n_inputs = len(sig.inputs)
-        self._rate_slots = [i for i, r in enumerate(sig.pose_rate) if r is not None]
         self._vr_outputs = vr(sig.outputs)
         self._n_outputs = len(sig.outputs)
         self._vr_flags = vr(sig.flags)
         self._n_flags = len(sig.flags)
-        self._vr_derivs = vr(sig.pose)
-        self._order = (ctypes.c_int * 3)(1, 1, 1)
+        # the pose inputs get the hand's rates as input derivatives (when the FMU interpolates inputs)
+        posed = [(n, 3 + j) for j, n in enumerate(sig.pose) if n is not None]
+        self._n_derivs = len(posed)
+        self._vr_derivs = vr([n for n, _ in posed])
+        self._deriv_values = _getter([src for _, src in posed])
+        self._order = (ctypes.c_int * len(posed))(*[1] * len(posed))
+        self._all_order = (ctypes.c_int * self._n_inputs)(*[1] * self._n_inputs)
         self._in_buf = (ctypes.c_double * self._n_inputs)()
-        self._der_buf = (ctypes.c_double * 3)()
+        self._all_der_buf = (ctypes.c_double * self._n_inputs)()
+        self._der_buf = (ctypes.c_double * len(posed))()
+        self._reset_inputs()
         self._out = np.zeros(self._n_outputs)
         self._out_ptr = self._out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._flag_buf = (ctypes.c_int * self._n_flags)()
@@ -232,6 +415,10 @@ class Plant:
         self.parameters = dict(self.parameter_defaults)
 
     # ------------------------------------------------------------------ FMI plumbing
+    def _reset_inputs(self):
+        for name, start in zip(self.signals.inputs, self._input_starts):
+            self._in_buf[self._input_slot[name]] = start
+
     def _call(self, name, *args):
         status = self._fn[name](self._component, *args)
         if status > _STATUS_OK_MAX:
@@ -284,6 +471,7 @@ class Plant:
             values[name] = v
         if self._initialized:
             self._call("fmi2Reset")
+        self._reset_inputs()
         self._initialized = False
         self.time = 0.0
         self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
@@ -321,24 +509,139 @@ class Plant:
         if not self._initialized:
             raise FMUError("Plant.step called before Plant.reset")
         buf = self._in_buf
-        buf[0], buf[1], buf[2] = y, z, theta_x
-        rates = (vy, vz, wx)
-        for k, slot in enumerate(self._rate_slots):
-            buf[3 + k] = rates[slot]
+        hand = (y, z, theta_x, vy, vz, wx)
+        if self._n_hand:
+            buf[:self._n_hand] = self._hand_values(hand)
         c = self._component
         status = self._set_real_fn(c, self._vr_inputs, self._n_inputs, buf)
         if status > _STATUS_OK_MAX:
             self._raise("fmi2SetReal", status)
-        if self._interpolates:
+        if self._interpolates and self._n_derivs:
             der = self._der_buf
-            der[0], der[1], der[2] = vy, vz, wx
-            status = self._set_der_fn(c, self._vr_derivs, 3, self._order, der)
+            der[:] = self._deriv_values(hand)
+            status = self._set_der_fn(c, self._vr_derivs, self._n_derivs, self._order, der)
             if status > _STATUS_OK_MAX:
                 self._raise("fmi2SetRealInputDerivatives", status)
         status = self._do_step_fn(c, self.time, dt, 1)
         if status > _STATUS_OK_MAX:
             self._raise("fmi2DoStep", status)
         self.time += dt
+
+    def _input_vector(self, values, name):
+        """Values by input name (a mapping) or in ``signals.inputs`` order (a sequence) -> [(slot, float)]."""
+        inputs = self.signals.inputs
+        if isinstance(values, dict):
+            unknown = [n for n in values if n not in self._input_slot]
+            if unknown:
+                raise InputError(f"Parameter `{name}`: {unknown} are not inputs of the signal map; its inputs are "
+                                 + (", ".join(inputs) or "none"))
+            pairs = list(values.items())
+        else:
+            arr = np.asarray(values, dtype=float)
+            if arr.shape != (len(inputs),):
+                raise InputError(f"Parameter `{name}`: expected shape ({len(inputs)},) in the order "
+                                 f"{inputs}, got {arr.shape}")
+            pairs = list(zip(inputs, arr.tolist()))
+        out = []
+        for n, v in pairs:
+            try:
+                v = float(v)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"Parameter `{name}`: input {n!r} expects a number, got {v!r}") from exc
+            if not np.isfinite(v):
+                raise InputError(f"Parameter `{name}`: input {n!r} must be finite, got {v!r}")
+            out.append((self._input_slot[n], v))
+        return out
+
+    def step_inputs(self, dt, values=None, rates=None):
+        """Advance by ``dt`` with the signal map's inputs set by name: the generic form of :meth:`step`.
+
+        Parameters
+        ----------
+        dt : float
+            Communication step (s), > 0.
+        values : dict of str to float or array_like of shape (len(signals.inputs),), optional
+            Input values at the start of the step, by name or in ``signals.inputs`` order; inputs not given keep
+            their last value (their start value after :meth:`reset`).
+        rates : dict of str to float or array_like of shape (len(signals.inputs),), optional
+            Their time derivatives over the step (FMI input derivatives; ignored by an FMU that cannot
+            interpolate inputs); inputs not given are held constant.
+
+        Raises
+        ------
+        InputError
+            For an unknown input name, a wrong shape, a non-finite value or ``dt <= 0``.
+        FMICallError
+            When the FMU refuses a call.
+        """
+        if not self._initialized:
+            raise FMUError("Plant.step_inputs called before Plant.reset")
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not (np.isfinite(dt) and dt > 0):
+            raise InputError(f"Parameter `dt`: must be a finite number > 0, got {dt!r}")
+        for slot, v in self._input_vector({} if values is None else values, "values"):
+            self._in_buf[slot] = v
+        status = self._set_real_fn(self._component, self._vr_inputs, self._n_inputs, self._in_buf)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2SetReal", status)
+        if rates is not None and self._interpolates and self._n_inputs:
+            der = self._all_der_buf
+            for k in range(self._n_inputs):
+                der[k] = 0.0
+            for slot, v in self._input_vector(rates, "rates"):
+                der[slot] = v
+            status = self._set_der_fn(self._component, self._vr_inputs, self._n_inputs, self._all_order, der)
+            if status > _STATUS_OK_MAX:
+                self._raise("fmi2SetRealInputDerivatives", status)
+        status = self._do_step_fn(self._component, self.time, float(dt), 1)
+        if status > _STATUS_OK_MAX:
+            self._raise("fmi2DoStep", status)
+        self.time += float(dt)
+
+    def run_inputs(self, time, inputs=None, **parameters):
+        """Reset with ``parameters`` and drive the plant with sampled inputs, by name: the generic :meth:`run`.
+
+        Between samples each input is ramped linearly (its slope is passed as the input derivative).
+
+        Parameters
+        ----------
+        time : array_like, shape (n,)
+            Strictly increasing sample times (s), starting at 0.
+        inputs : dict of str to array_like of shape (n,), optional
+            Samples of any of ``signals.inputs``; the others stay at their start values.
+        **parameters : float
+            FMU parameters for :meth:`reset`.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``time`` and every name of ``signals.outputs`` and ``signals.flags``, each of shape (n,).
+        """
+        from ._validation import as_finite_array
+
+        t = as_finite_array(time, "time", ndim=1)
+        if t.size < 2 or np.any(np.diff(t) <= 0):
+            raise InputError("Parameter `time`: expected at least 2 strictly increasing samples")
+        inputs = {} if inputs is None else inputs
+        if not isinstance(inputs, dict):
+            raise InputError(f"Parameter `inputs`: expected a dict of input name to samples, got {type(inputs).__name__}")
+        self._input_vector({n: 0.0 for n in inputs}, "inputs")  # names checked before any step
+        series = {n: as_finite_array(a, n, shape=(t.size,)) for n, a in inputs.items()}
+        self.reset(**parameters)
+        dt = np.diff(t)
+        slopes = {n: np.diff(a) / dt for n, a in series.items()}
+        out = np.empty((t.size, self._n_outputs))
+        flags = np.zeros((t.size, self._n_flags), dtype=bool)
+        out[0] = self.read_outputs()
+        flags[0] = self.read_flags_array()
+        for i in range(t.size - 1):
+            self.step_inputs(float(dt[i]), {n: a[i] for n, a in series.items()},
+                             {n: r[i] for n, r in slopes.items()})
+            out[i + 1] = self.read_outputs()
+            flags[i + 1] = self.read_flags_array()
+        result = {"time": t}
+        result.update({n: out[:, k] for k, n in enumerate(self.signals.outputs)})
+        result.update({n: flags[:, k] for k, n in enumerate(self.signals.flags)})
+        return result
 
     def read_outputs(self):
         """The Real outputs as an array of shape (len(signals.outputs),), in that order (a view refreshed by
