@@ -16,6 +16,7 @@ Examples
 """
 
 import ctypes
+import dataclasses
 import operator
 import shutil
 import tempfile
@@ -28,7 +29,8 @@ import numpy as np
 from .errors import FMICallError, FMUError, InputError
 from .modelica.build import check_fmu, default_fmu_path
 
-__all__ = ["Plant", "SignalMap", "SignalMapError", "INPUTS", "OUTPUTS", "FLAGS", "LEAF_PARAMETERS"]
+__all__ = ["Plant", "SignalMap", "SignalMapError", "INPUTS", "OUTPUTS", "OPTIONAL_OUTPUTS", "FLAGS",
+           "LEAF_PARAMETERS"]
 
 #: Real inputs of the plant, in the order :meth:`Plant.step` sets them.
 INPUTS = ("y", "z", "thetaX", "dz")
@@ -37,6 +39,9 @@ OUTPUTS = (
     "Fy", "Fz", "Mx", "petioleTension", "petioleBaseMoment", "fractureCriterion", "petioleDamage",
     "slip", "gripLateralForce", "tearDamage", "branchLift",
 )
+#: Real outputs of the leaf read too when its FMU has them (newer builds): the bending share of the petiole's
+#: fracture damage, which labels a break's harvest quality (:class:`~tea_cosim.outcome.QualityRule`).
+OPTIONAL_OUTPUTS = ("fractureBendingShare",)
 #: Boolean outputs: how the leaf came off.
 FLAGS = ("detached", "pulledOut", "torn")
 #: The leaf and branch properties a trial may set (the FMU's parameters, less the solver's step).
@@ -286,7 +291,7 @@ class Plant:
     signals : SignalMap, optional
         Names of the FMU variables the master sets and reads, checked against the FMU's model description
         (:class:`SignalMapError` for a missing name, a wrong causality or type). By default the leaf's map if
-        the FMU has the leaf's variables, else :meth:`SignalMap.from_model_description` (every Real input,
+        the FMU has the leaf's variables (with those of :data:`OPTIONAL_OUTPUTS` it has), else :meth:`SignalMap.from_model_description` (every Real input,
         Real output and Boolean output, no hand).
 
     Attributes
@@ -326,6 +331,11 @@ class Plant:
                 signals = SignalMap().check(md)
             except SignalMapError:
                 signals = SignalMap.from_model_description(md)
+            else:
+                extra = tuple(n for n in OPTIONAL_OUTPUTS if n not in signals.outputs and n in self._vars
+                              and self._vars[n].causality == "output" and self._vars[n].type == "Real")
+                if extra:
+                    signals = dataclasses.replace(signals, outputs=signals.outputs + extra)
         self.signals = sig = signals.check(md, self.fmu_path.name)
         self.parameter_defaults = {
             v.name: float(v.start) for v in md.modelVariables
