@@ -149,8 +149,8 @@ class SignalMap:
         flags = _names(self.flags, "flags")
         hand = [n for n in pose + rate if n is not None]
         inputs = tuple(hand) if self.inputs is None else _names(self.inputs, "inputs")
-        for what, names in (("inputs", inputs), ("outputs and flags", outputs + flags),
-                            ("pose and pose_rate", pose + rate), ("wrench", wrench)):
+        for what, names in (("pose and pose_rate", pose + rate), ("wrench", wrench), ("inputs", inputs),
+                            ("outputs and flags", outputs + flags)):
             dup = _duplicates(names)
             if dup:
                 raise InputError(f"Parameter `signals`: {what} name {dup} more than once")
