@@ -201,7 +201,9 @@ class TrialRecord:
     ----------
     data : dict of str to numpy.ndarray
         Columns of equal length n: ``time``; ``ref_*`` and ``pose_*`` (y, z, theta_x); ``q1``..``q6``;
-        the plant's outputs by name (the true wrench among them); ``measured_Fy/Fz/Mx``; the flags (bool).
+        the plant's outputs by name (the true wrench among them); ``measured_*``, the arm's sensed wrench named
+        after the map's wrench outputs (``measured_Fy/Fz/Mx`` for the leaf, and for a component the map has
+        not); the flags (bool).
     units : dict of str to str
         Unit of each column.
     stop_reason : str

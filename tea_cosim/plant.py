@@ -273,7 +273,7 @@ def _cleanup(slave_ref, tmpdir):
 
 
 class Plant:
-    """A co-simulation instance of the leaf-on-branch FMU.
+    """A co-simulation instance of an FMI 2.0 FMU: the leaf-on-branch plant by default, or any other.
 
     Parameters
     ----------
@@ -291,8 +291,8 @@ class Plant:
     signals : SignalMap, optional
         Names of the FMU variables the master sets and reads, checked against the FMU's model description
         (:class:`SignalMapError` for a missing name, a wrong causality or type). By default the leaf's map if
-        the FMU has the leaf's variables (with those of :data:`OPTIONAL_OUTPUTS` it has), else :meth:`SignalMap.from_model_description` (every Real input,
-        Real output and Boolean output, no hand).
+        the FMU has the leaf's variables (with those of :data:`OPTIONAL_OUTPUTS` it has), else
+        :meth:`SignalMap.from_model_description` (every Real input, Real output and Boolean output, no hand).
 
     Attributes
     ----------
@@ -633,7 +633,8 @@ class Plant:
             raise InputError("Parameter `time`: expected at least 2 strictly increasing samples")
         inputs = {} if inputs is None else inputs
         if not isinstance(inputs, dict):
-            raise InputError(f"Parameter `inputs`: expected a dict of input name to samples, got {type(inputs).__name__}")
+            raise InputError("Parameter `inputs`: expected a dict of input name to samples, got "
+                             f"{type(inputs).__name__}")
         self._input_vector({n: 0.0 for n in inputs}, "inputs")  # names checked before any step
         series = {n: as_finite_array(a, n, shape=(t.size,)) for n, a in inputs.items()}
         self.reset(**parameters)
