@@ -223,3 +223,50 @@ def test_rules_naming_outputs_the_plant_lacks_are_refused(plant):
         CoSimulation(plant=plant, rules=rules)
     with pytest.raises(InputError, match=r"^Parameter `rules`: expected an OutcomeRules, got dict"):
         CoSimulation(plant=plant, rules={"detached": "success"})
+
+
+# ------------------------------------------------------------------------- end to end, with the output
+def test_a_leaf_fmu_with_a_bending_share_gets_labelled(tmp_path):
+    # The leaf's sources, built here; while they lack the output, with a stand-in `fractureBendingShare` =
+    # 0.8 * min(petioleDamage, 1), so 0.8 at the break. The default map picks the output up, the co-simulation
+    # records it and the trial is labelled from its value where `detached` first turns true.
+    import shutil
+
+    from tea_cosim.cosim import CoSimulation, TrajectoryReference
+    from tea_cosim.modelica.build import build_fmu, default_source_dir
+    from tea_cosim.plant import OUTPUTS, Plant
+
+    src = tmp_path / "TeaPlucking"
+    shutil.copytree(default_source_dir(), src)
+    leaf = src / "LeafOnBranch.mo"
+    text = leaf.read_text()
+    stand_in = "fractureBendingShare" not in text
+    if stand_in:
+        text = text.replace('  output Boolean detached ', '  output TeaPlucking.SI.DimensionlessRatio '
+                            'fractureBendingShare "Test stand-in: 0.8 times the petiole damage, capped at 1";\n'
+                            '  output Boolean detached ', 1)
+        text = text.replace('  detached = petiole.damage >= 1;',
+                            '  detached = petiole.damage >= 1;\n  fractureBendingShare = 0.8*min(petiole.damage, 1);',
+                            1)
+        leaf.write_text(text)
+    fmu = build_fmu(source_dir=src, out=tmp_path / "LeafOnBranch.fmu")
+    t = np.linspace(0.0, 3.0, 301)
+    s = t / 3.0
+    shape = s**3 * (10 - 15 * s + 6 * s**2)
+    brk = TrajectoryReference(t, np.column_stack([-0.0125 * 1.6 * shape, 0.02 * shape, 1.6 * shape]))
+    with Plant(fmu) as plant:
+        assert plant.signals.outputs[:len(OUTPUTS)] == OUTPUTS and "fractureBendingShare" in plant.signals.outputs
+        rec = CoSimulation(plant=plant).run(brk, random_state=0)
+        d = rec.data
+        off = np.argmax(d["detached"])
+        share = float(d["fractureBendingShare"][off])
+        at = CoSimulation(plant=plant, rules=OutcomeRules(quality=QualityRule(threshold=share)))
+        above = CoSimulation(plant=plant, rules=OutcomeRules(quality=QualityRule(threshold=np.nextafter(share, 2))))
+        rec_at, rec_above = at.run(brk, random_state=0), above.run(brk, random_state=0)
+    assert rec.outcome == Outcome.SUCCESS and d["detached"][-1]
+    if stand_in:
+        assert share == pytest.approx(0.8)
+    assert np.all(d["fractureBendingShare"][off:] == share)  # frozen once the leaf is off
+    expected = "Oritsumi" if share >= ORITSUMI_BENDING_SHARE else "Kakitsumi"
+    assert rec.quality == expected and ex.trial_summary(rec, _motion())["quality"] == expected
+    assert (rec_at.quality, rec_above.quality) == ("Oritsumi", "Kakitsumi")
