@@ -191,7 +191,7 @@ def _run_mechanisms(world, cosim, n, rng):
 
 
 def gather_evidence(world=None, seed=0, cosim=None, n_measure=100, n_mechanisms=40, learn=True, population_draw=4000,
-                    measure=None):
+                    measure=None, max_attempts_per_demo=10):
     """Teach the world's groups and run its measurement and mechanism checks, for one seed.
 
     Parameters
@@ -211,6 +211,8 @@ def gather_evidence(world=None, seed=0, cosim=None, n_measure=100, n_mechanisms=
         Leaves drawn (not simulated) for the population's stiffness range (T3).
     measure : callable, optional
         Stand-in for the robot's measurement while teaching (see :func:`tea_cosim.world.teach`).
+    max_attempts_per_demo : int
+        See :func:`tea_cosim.world.teach`.
 
     Returns
     -------
@@ -227,7 +229,8 @@ def gather_evidence(world=None, seed=0, cosim=None, n_measure=100, n_mechanisms=
     cosim = CoSimulation() if cosim is None else cosim
     ss = np.random.SeedSequence([int(seed), 9])
     s_teach, s_pop, s_meas, s_mech = ss.spawn(4)
-    demos = teach(w, seed=np.random.default_rng(s_teach), cosim=cosim, measure=measure)
+    demos = teach(w, seed=np.random.default_rng(s_teach), cosim=cosim, measure=measure,
+                  max_attempts_per_demo=max_attempts_per_demo)
     population_k = np.array([leaf.stiffness for leaf in w.population.draw(max(population_draw, 1),
                                                                           np.random.default_rng(s_pop))])
     ev = WorldEvidence(world=w, seed=int(seed), demos=demos, population_k=population_k)
@@ -265,6 +268,9 @@ class Target:
         it needs.
     calibrated : bool
         Whether the calibration's objective uses it.
+    gives_way : str
+        Empty, or why this statement cannot hold together with the others in a physically sensible world (it
+        is then measured and shown, but neither fitted nor counted as a failure by ``tea-cosim check-world``).
     """
 
     id: str
@@ -274,6 +280,7 @@ class Target:
     target: str
     measure: object = field(repr=False)
     calibrated: bool = True
+    gives_way: str = ""
 
 
 def _band(value, centre, tol):
@@ -481,6 +488,18 @@ def _p1(name):
     return measure
 
 
+#: The statements that give way, and why (the numbers are in notebook 05, from :func:`conflict_scan`).
+GIVES_WAY = {
+    "D1-z": "A petiole turned through theta folds, and its tip comes nearer the node by L (1 - sin theta / theta): "
+            "about 1 cm for a soft branch's leaf turned 1.6 rad, 1.5-2 cm for a stiff branch's longer petiole turned "
+            "2 rad. A stiff branch does not follow, so a hand that does not come down with the tip stretches the "
+            "petiole by that much, pulling k times it (3-6 N at 300 N/m); pulled along its chord, the folded "
+            "petiole then loads the blade sideways by about T tan(theta / 2), which tears it. Teachers whose "
+            "demonstrations do not tear must come down more on stiffer branches, so the final Z shrinks with k "
+            "while theta and the total translation grow. Raising the teachers' height (less compensation) "
+            "raises Z but makes the stiff group's demonstrations tear (conflict_scan).",
+}
+
 _LAW = "T = 14.3 k^0.275 - 18.6"
 #: Every target, in the order the table shows them.
 TARGETS = (
@@ -503,7 +522,8 @@ TARGETS = (
            "mean final sqrt(Y^2 + Z^2) stiff / soft (Welch), Spearman with k", ">= 1.2, p < 0.05, rho >= 0.5",
            _d1("translation")),
     Target("D1-z", "the pull does not shrink on stiffer branches", "I",
-           "mean final Z stiff / soft, Spearman with k", ">= 1, rho >= 0", _d1_z),
+           "mean final Z stiff / soft, Spearman with k", ">= 1, rho >= 0", _d1_z, calibrated=False,
+           gives_way=GIVES_WAY["D1-z"]),
     Target("R1-k1", "generated motions keep the taught speed (soft)", "III-B-2, Fig. 10",
            "step of 90 % final theta_X, generated at k1 / taught soft group", "1 +- 0.15", _r1("low"),
            calibrated=False),
@@ -686,8 +706,9 @@ def objective_terms(world, seeds=(0, 1), cosim=None, measure=None, n_mechanisms=
     sums["teaching"] = 0.0
     for s in seeds:
         try:
+            # generous attempts: the share discarded is measured (below) rather than ending the evaluation
             ev = gather_evidence(world, int(s), cosim, n_measure=0, n_mechanisms=n_mechanisms, learn=False,
-                                 population_draw=2000, measure=measure)
+                                 population_draw=2000, measure=measure, max_attempts_per_demo=60)
         except TeaCosimError:
             sums["teaching"] += 10.0
             continue

@@ -31,14 +31,14 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .cosim import CoSimulation, StopCondition, TrajectoryReference
+from .cosim import CoSimulation, Reference, StopCondition, TrajectoryReference
 from .demos import SAMPLE_RATE_HZ, Demonstration
 from .errors import InputError, TeaCosimError
 from .outcome import Outcome
 from ._validation import as_generator
 from .population import LeafPopulation, static_stiffness
 
-__all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "teach_default_set",
+__all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "YieldingReference", "teach_default_set",
            "no_shear_offset", "arc_foreshortening", "PULL_MODES", "COORDINATIONS"]
 
 def arc_foreshortening(theta, length):
@@ -153,6 +153,12 @@ class TeacherModel:
         With ``"arc"``, the share (0 to 1) of the petiole's foreshortening ``L (1 - sin theta / theta)`` by which
         the person lowers the hand while turning: 0 turns at constant height (the turn alone stretches the
         petiole), 1 follows the bent petiole's tip exactly (only the deliberate lift pulls).
+    lateral_yield : float or None
+        Sideways stiffness of the person's hand (N/m): a person who teaches by moving the robot in gravity
+        compensation feels the leaf's sideways pull and gives way to it, ``dy = Fy / lateral_yield`` (low-pass
+        filtered with ``yield_time``). None: the person moves as planned, feeling nothing.
+    yield_time : float
+        Time constant of that giving way (s): how quickly the person's hand follows the felt force.
     """
 
     rotation_rate: float = 0.5
@@ -175,8 +181,14 @@ class TeacherModel:
     lift_rate_exponent: float = 0.0
     coordination: str = "small_angle"
     foreshortening_compensation: float = 0.0
+    lateral_yield: object = None
+    yield_time: float = 0.15
 
     def __post_init__(self):
+        if self.lateral_yield is not None and not (np.isfinite(self.lateral_yield) and self.lateral_yield > 0):
+            raise InputError(f"Parameter `lateral_yield`: must be None or finite and > 0, got {self.lateral_yield!r}")
+        if not (np.isfinite(self.yield_time) and self.yield_time > 0):
+            raise InputError(f"Parameter `yield_time`: must be finite and > 0, got {self.yield_time!r}")
         if not 0.0 <= self.foreshortening_compensation <= 1.0:
             raise InputError("Parameter `foreshortening_compensation`: must lie in [0, 1], got "
                              f"{self.foreshortening_compensation!r}")
@@ -251,6 +263,60 @@ def _measure_default(cosim, leaf, rng):
     from .stiffness import measure_stiffness
 
     return measure_stiffness(cosim, leaf=leaf, random_state=rng).stiffness
+
+
+class YieldingReference(Reference):
+    """A planned hand motion from which the person gives way sideways to the force felt from the leaf.
+
+    The person's sideways offset follows ``Fy / lateral_yield`` (the measured force, as the arm reports it)
+    through a first-order lag of ``yield_time``; z and theta_x are as planned.
+
+    Parameters
+    ----------
+    time : numpy.ndarray, shape (n,)
+        Plan times (s), increasing.
+    positions : numpy.ndarray, shape (n, 3)
+        Planned (y, z, theta_x).
+    lateral_yield : float
+        The person's sideways stiffness (N/m).
+    yield_time : float
+        Time constant of giving way (s).
+    """
+
+    def __init__(self, time, positions, lateral_yield, yield_time):
+        self._plan = TrajectoryReference(time, positions)
+        self.duration = self._plan.duration
+        self.lateral_yield, self.yield_time = float(lateral_yield), float(yield_time)
+        self._offset, self._rate, self._t = 0.0, 0.0, None
+
+    def at(self, t, state):
+        """The planned reference with the sideways give, and its rate.
+
+        Parameters
+        ----------
+        t : float
+            Time since the start (s).
+        state : tea_cosim.robot.ArmState
+            Its ``measured_wrench[0]`` is the sideways force the person feels.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            Shapes (3,) and (3,).
+        """
+        ref, rate = self._plan.sample(np.array([t]))
+        ref, rate = ref[0].copy(), rate[0].copy()
+        if self._t is not None and t > self._t:
+            # exact first-order lag over the step, so the give is stable for any period
+            a = 1.0 - np.exp(-(t - self._t) / self.yield_time)
+            target = float(state.measured_wrench[0]) / self.lateral_yield
+            new = self._offset + a * (target - self._offset)
+            self._rate = (new - self._offset) / (t - self._t)
+            self._offset = new
+        self._t = t
+        ref[0] += self._offset
+        rate[0] += self._rate
+        return ref, rate
 
 
 class SimulatedTeacher:
@@ -355,7 +421,10 @@ class SimulatedTeacher:
         rng = as_generator(random_state)
         k_measured = float(self.measure(cosim, leaf, rng))
         t, pos = self.intended_motion(leaf, person, rng)
-        record = cosim.run(TrajectoryReference(t, pos), leaf=leaf, random_state=rng,
+        m = self.model
+        reference = (TrajectoryReference(t, pos) if m.lateral_yield is None
+                     else YieldingReference(t, pos, m.lateral_yield, m.yield_time))
+        record = cosim.run(reference, leaf=leaf, random_state=rng,
                            stop=StopCondition(on_flags=("detached", "torn", "pulledOut"),
                                               after_event=self.model.reaction_time, hold=0.0))
         if record.outcome != Outcome.SUCCESS:

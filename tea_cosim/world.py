@@ -259,11 +259,12 @@ def _uncalibrated():
     ranges = dict(LeafPopulation().ranges)
     # mature leaves are larger, so the fingers, placed by the leaf's shape, hold them farther from the node
     ranges["petioleLength"] = (0.018, 0.032, 0.08)
+    ranges["bladeTearStrength"] = (0.08, 0.15, 0.12)
     return World(
         name="uncalibrated",
         teacher=TeacherModel(pull_mode="displacement", coordination="arc", rotation_rate=0.75,
-                             rotation_rate_exponent=-0.25, lift_rate=0.0005, lift_rate_exponent=-1.0, k_ref=50.0,
-                             foreshortening_compensation=0.95, length_perception=0.03, coordination_scatter=0.02),
+                             rotation_rate_exponent=-0.25, lift_rate=0.0001, lift_rate_exponent=-1.0, k_ref=50.0,
+                             foreshortening_compensation=1.0, length_perception=0.015, coordination_scatter=0.01),
         population=LeafPopulation(k_min=20.0, k_max=500.0, ranges=ranges),
         procedure=PAPER_PROCEDURE,
         k_bands={"low": (20.0, 60.0), "mid": (60.0, 180.0), "high": (180.0, 550.0)},
@@ -333,7 +334,7 @@ def _measure_with(procedure):
     return measure
 
 
-def teach(world=None, seed=0, cosim=None, measure=None):
+def teach(world=None, seed=0, cosim=None, measure=None, max_attempts_per_demo=10):
     """The world's simulated teachers teach its three groups (soft, stiff, and intermediate held out).
 
     Parameters
@@ -346,6 +347,9 @@ def teach(world=None, seed=0, cosim=None, measure=None):
         The co-simulation to teach through; a new default one if None.
     measure : callable, optional
         ``measure(cosim, leaf, rng) -> k``; by default the robot's measurement with the world's procedure.
+    max_attempts_per_demo : int
+        Leaves tried in a row for one demonstration before the teaching is given up
+        (see :meth:`~tea_cosim.teacher.SimulatedTeacher.teach`).
 
     Returns
     -------
@@ -365,7 +369,8 @@ def teach(world=None, seed=0, cosim=None, measure=None):
         if n == 0:
             out[group], discarded[group] = [], 0
             continue
-        demos, lost = teacher.teach(cosim, n, *w.k_bands[group], random_state=rng)
+        demos, lost = teacher.teach(cosim, n, *w.k_bands[group], random_state=rng,
+                                    max_attempts_per_demo=max_attempts_per_demo)
         for d in demos:
             d.metadata["group"] = group
             d.metadata["world"] = w.name

@@ -45,13 +45,13 @@ def test_activations_interpolate_between_the_groups(model):
 def test_probabilistic_at_the_group_means_gives_the_primitives(model):
     for k, prim in ((model.k1, model.low), (model.k2, model.high)):
         m = generate(model, k, "probabilistic")
-        np.testing.assert_allclose(m.positions, prim.mean_trajectory(m.motion_time), atol=1e-9)
+        np.testing.assert_allclose(m.positions, model.render(prim, m.motion_time), atol=1e-9)
 
 
 def test_probabilistic_is_the_product_of_the_two_primitives(model):
     k = 200.0
     m = generate(model, k, "probabilistic")
-    expected = combine([model.low, model.high], model.activations(k)).mean_trajectory(m.motion_time)
+    expected = model.render(combine([model.low, model.high], model.activations(k)), m.motion_time)
     np.testing.assert_allclose(m.positions, expected)
 
 
@@ -59,7 +59,7 @@ def test_non_probabilistic_is_the_weighted_mean(model):
     k = 200.0
     a1, a2 = model.activations(k)
     m = generate(model, k, "non_probabilistic")
-    expected = a1 * model.low.mean_trajectory(m.motion_time) + a2 * model.high.mean_trajectory(m.motion_time)
+    expected = a1 * model.render(model.low, m.motion_time) + a2 * model.render(model.high, m.motion_time)
     np.testing.assert_allclose(m.positions, expected, atol=1e-12)
 
 
@@ -166,3 +166,29 @@ def test_a_law_that_does_not_converge_drops_out(demo_set, monkeypatch):
     m = PluckingModel.learn(demo_set.low, demo_set.high, n_bootstrap=0, random_state=0)
     assert m.timing.family != "binomial_power"
     assert [f for f, _ in m.timing_failures] == ["binomial_power"]
+
+
+def test_taught_speed_rendering_keeps_the_padded_axis_and_stretch_squeezes_it(model):
+    """R1: a motion shorter than the padded length is its first T steps, not the whole phase squeezed."""
+    from tea_cosim.motion import PluckingModel
+
+    T = model.motion_time(model.k1)
+    assert T < model.padded_length
+    taught = model.render(model.low, T)
+    np.testing.assert_allclose(taught, model.low.mean_trajectory(model.padded_length)[:T], atol=1e-12)
+    stretch = PluckingModel(model.low, model.high, model.timing, model.k1, model.k2, model.padded_length,
+                            rendering="stretch").render(model.low, T)
+    np.testing.assert_allclose(stretch, model.low.mean_trajectory(T))
+    # the squeezed motion is ahead of the taught one half-way through
+    assert abs(stretch[T // 2, 2]) > abs(taught[T // 2, 2])
+    # longer than the padded axis: the hand holds its end pose
+    long = model.render(model.high, model.padded_length + 5)
+    np.testing.assert_allclose(long[-6:], np.repeat(long[-6:-5], 6, axis=0))
+
+
+def test_rendering_is_checked():
+    from tea_cosim.errors import InputError
+    from tea_cosim.motion import PluckingModel
+
+    with pytest.raises(InputError, match="Parameter `rendering`"):
+        PluckingModel(None, None, None, 1.0, 2.0, 10, rendering="warp")
