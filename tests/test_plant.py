@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from plant_reference import reference_run
+from plant_reference import arc_functions, no_shear_pose, reference_run
 from tea_cosim.errors import FMICallError, FMUError, InputError
 from tea_cosim.modelica import build_fmu, check_fmu, default_fmu_path, default_source_dir
 from tea_cosim.plant import FLAGS, OUTPUTS, Plant
@@ -18,14 +18,21 @@ from tea_cosim.plant import FLAGS, OUTPUTS, Plant
 DT = 1e-3
 
 
-def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, **params):
+def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, on_arc=False, **params):
+    """Ramp inputs as in :func:`plant_reference.reference_run` (``on_arc`` adds the no-shear lateral motion)."""
     plant.reset(**params)
+    length = plant.parameter_defaults["petioleLength"] if "petioleLength" not in params else params["petioleLength"]
     n = int(round(t_end / dt))
     t = np.arange(n + 1) * dt
     forces = np.zeros((n + 1, 3))
     event, t_event = None, None
     for i in range(n):
-        plant.step(dt, y_rate * t[i], z_rate * t[i], theta_rate * t[i], y_rate, z_rate, theta_rate)
+        theta = theta_rate * t[i]
+        y, vy = y_rate * t[i], y_rate
+        if on_arc:
+            a, _, _, b = arc_functions(theta)
+            y, vy = y - length * a, vy - length * b * theta_rate  # dA/dθ = b
+        plant.step(dt, y, z_rate * t[i], theta, vy, z_rate, theta_rate)
         out = plant.read_outputs()
         forces[i + 1] = out[:3]
         flags = plant.read_flags()
@@ -35,8 +42,9 @@ def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, **params):
 
 
 SCENARIOS = {
-    # pull while rotating, with the lateral motion that keeps the grip free of shear: a clean break
-    "oritsumi": dict(t_end=3.0, y_rate=-0.0125 * 0.8, z_rate=0.008, theta_rate=0.8, params={}),
+    # pull while rotating, with the lateral motion that keeps the grip free of shear (the pure-bending arc's
+    # -L (1 - cos θ)/θ): a clean break, by bending
+    "oritsumi": dict(t_end=3.0, y_rate=0.0, z_rate=0.008, theta_rate=0.8, on_arc=True, params={}),
     # pull diagonally without rotation: the blade tears at the fingers
     "diagonal": dict(t_end=3.0, y_rate=0.012, z_rate=0.006, theta_rate=0.0, params={}),
     # pull straight up on a stiff branch with a strong petiole: the leaf slides out
@@ -49,8 +57,11 @@ SCENARIOS = {
 def test_fmu_matches_independent_integration(plant, name):
     sc = SCENARIOS[name]
     params = dict(plant.parameter_defaults, **sc["params"])
-    _, ref_forces, ref_event, ref_t = reference_run(params, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"])
-    t, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"], **sc["params"])
+    on_arc = sc.get("on_arc", False)
+    _, ref_forces, ref_event, ref_t, _ = reference_run(params, sc["t_end"], sc["y_rate"], sc["z_rate"],
+                                                       sc["theta_rate"], on_arc=on_arc)
+    t, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"],
+                                      on_arc=on_arc, **sc["params"])
     assert event == ref_event and event is not None
     assert abs(t_event - ref_t) <= 2e-3
     # compare forces up to shortly before the event (after it both are exactly zero)
@@ -63,14 +74,15 @@ def test_fmu_matches_independent_integration(plant, name):
 
 
 def peak_pull_at_break(plant, rotation):
-    """Turn the hand to ``rotation`` (with the shear-free lateral motion) in 1 s, then pull up at 1 cm/s;
+    """Turn the hand to ``rotation`` on the pure-bending arc (free of shear and tension) in 1 s, then pull up at 1 cm/s;
     the largest pull force before the petiole breaks. A firm grip keeps the leaf from slipping, and a short
     fracture time makes the break follow the strength envelope rather than the damage's lag."""
     length = plant.parameter_defaults["petioleLength"]
     t = np.arange(0, 4.0, 0.005)
     theta = rotation * np.clip(t, 0, 1)
-    z = 0.01 * np.clip(t - 1, 0, None)
-    res = plant.run(t, -length / 2 * theta, z, theta, gripNormalForce=60.0, petioleFractureTime=0.01)
+    y_arc, z_arc = np.array([no_shear_pose(th, length) for th in theta]).T
+    z = z_arc + 0.01 * np.clip(t - 1, 0, None)
+    res = plant.run(t, y_arc, z, theta, gripNormalForce=60.0, petioleFractureTime=0.01)
     assert res["detached"][-1] and not res["torn"][-1]
     return np.max(-res["Fz"])
 
@@ -114,9 +126,9 @@ def test_rebuilt_fmu_gives_the_committed_outputs(plant, tmp_path):
     out = build_fmu(out=tmp_path / "LeafOnBranch.fmu")
     check_fmu(out)
     sc = SCENARIOS["oritsumi"]
-    _, ref, *_ = drive(plant, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01)
+    _, ref, *_ = drive(plant, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01, on_arc=True)
     with Plant(out) as rebuilt:
-        _, new, *_ = drive(rebuilt, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01)
+        _, new, *_ = drive(rebuilt, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01, on_arc=True)
     np.testing.assert_array_equal(ref, new)
 
 
@@ -282,14 +294,16 @@ def test_model_exchange_interface_agrees_with_co_simulation(plant):
 
     md = read_model_description(str(default_fmu_path()))
     assert md.modelExchange is not None and md.coSimulation is not None
-    assert len(md.derivatives) == 7
+    assert len(md.derivatives) == 8
     sc = SCENARIOS["oritsumi"]
     t = np.linspace(0, sc["t_end"], int(round(sc["t_end"] / 1e-3)) + 1)
     sig = np.zeros(t.size, dtype=[("time", float), ("y", float), ("z", float), ("thetaX", float), ("dz", float)])
-    sig["time"], sig["y"], sig["z"] = t, sc["y_rate"] * t, sc["z_rate"] * t
+    length = plant.parameter_defaults["petioleLength"]
+    sig["time"], sig["z"] = t, sc["z_rate"] * t
+    sig["y"] = [no_shear_pose(sc["theta_rate"] * ti, length)[0] for ti in t]
     sig["thetaX"], sig["dz"] = sc["theta_rate"] * t, sc["z_rate"]
     me = fmpy.simulate_fmu(str(default_fmu_path()), fmi_type="ModelExchange", stop_time=sc["t_end"],
                            output_interval=1e-3, input=sig, output=["detached", "Fz"], relative_tolerance=1e-6)
-    _, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"])
+    _, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"], on_arc=True)
     assert event == "detached" and me["detached"].any()
     assert abs(me["time"][np.argmax(me["detached"])] - t_event) <= 2e-3
