@@ -59,7 +59,8 @@ def no_shear_pose(theta, length):
 def reference_run(params, t_end, y_rate, z_rate, theta_rate, on_arc=False, rtol=1e-10, atol=1e-13):
     """Integrate ramp inputs y = y_rate t, z = z_rate t, thetaX = theta_rate t.
 
-    With ``on_arc``, the no-shear lateral motion ``-L (1 - cos θ)/θ`` is added to y.
+    With ``on_arc``, the pure-bending arc's pose (``-L (1 - cos θ)/θ`` lateral, ``-L (1 - sin θ/θ)`` vertical) is
+    added to (y, z), and its rate to the damper's.
 
     Returns (dense solution, forces(t) -> (3,) of Fy, Fz, Mx, event name or None, event time or None,
     fractureBendingShare at the end or at the event).
@@ -73,13 +74,14 @@ def reference_run(params, t_end, y_rate, z_rate, theta_rate, on_arc=False, rtol=
         th = theta_rate * t
         a, b_, pc, bc = arc_functions(th)
         yh = y_rate * t - (L * a if on_arc else 0.0)
-        zh = z_rate * t
+        zh = z_rate * t - (L * (1 - b_) if on_arc else 0.0)
         eng = 1.0 if engaged else 0.0
         rho_y, rho_z = yh - yb, L + (zh - s) - zb
         delta, e = rho_y + L * a, rho_z - L * b_
         k_lat = EI / (L**3 * pc)
-        n = eng * (p["petioleAxialStiffness"] * e + p["petioleAxialDamping"] * (z_rate - vzb))
-        f = eng * k_lat * delta + max(n, 0.0) * delta / L
+        dz = z_rate + (L * (th * np.cos(th) - np.sin(th)) / th**2 * theta_rate if on_arc and th else 0.0)
+        n = eng * (p["petioleAxialStiffness"] * e + p["petioleAxialDamping"] * (dz - vzb))
+        f = eng * k_lat * delta + max(n, 0.0) * rho_y / max(rho_z, 0.05 * L)
         m = -eng * (EI / L * th + L * bc * k_lat * delta)
         base = m + rho_z * f - rho_y * n
         return n, f, m, base

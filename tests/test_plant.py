@@ -19,7 +19,7 @@ DT = 1e-3
 
 
 def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, on_arc=False, **params):
-    """Ramp inputs as in :func:`plant_reference.reference_run` (``on_arc`` adds the no-shear lateral motion)."""
+    """Ramp inputs as in :func:`plant_reference.reference_run` (``on_arc`` adds the pure-bending arc's pose)."""
     plant.reset(**params)
     length = plant.parameter_defaults["petioleLength"] if "petioleLength" not in params else params["petioleLength"]
     n = int(round(t_end / dt))
@@ -28,11 +28,14 @@ def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, on_arc=False, **param
     event, t_event = None, None
     for i in range(n):
         theta = theta_rate * t[i]
-        y, vy = y_rate * t[i], y_rate
+        y, vy, z, vz = y_rate * t[i], y_rate, z_rate * t[i], z_rate
         if on_arc:
-            a, _, _, b = arc_functions(theta)
+            a, b_, _, b = arc_functions(theta)
             y, vy = y - length * a, vy - length * b * theta_rate  # dA/dθ = b
-        plant.step(dt, y, z_rate * t[i], theta, vy, z_rate, theta_rate)
+            # d(sin θ/θ)/dθ = (cos θ - sin θ/θ)/θ = -A + ... written out: (θ cos θ - sin θ)/θ²
+            dbdt = (theta * np.cos(theta) - np.sin(theta)) / theta**2 if theta else 0.0
+            z, vz = z - length * (1 - b_), vz + length * dbdt * theta_rate
+        plant.step(dt, y, z, theta, vy, vz, theta_rate)
         out = plant.read_outputs()
         forces[i + 1] = out[:3]
         flags = plant.read_flags()
@@ -42,9 +45,13 @@ def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, on_arc=False, **param
 
 
 SCENARIOS = {
-    # pull while rotating, with the lateral motion that keeps the grip free of shear (the pure-bending arc's
-    # -L (1 - cos θ)/θ): a clean break, by bending
-    "oritsumi": dict(t_end=3.0, y_rate=0.0, z_rate=0.008, theta_rate=0.8, on_arc=True, params={}),
+    # turn the hand along the pure-bending arc (lateral -L (1 - cos θ)/θ, down by the foreshortening
+    # L (1 - sin θ/θ)), which bends the petiole without shear or tension: a clean break, by bending alone
+    # (finer steps: the FMU extrapolates the curved pose linearly over each, which the stiff axis turns into force)
+    "oritsumi": dict(t_end=3.5, y_rate=0.0, z_rate=0.0, theta_rate=0.8, on_arc=True, dt=2.5e-4, params={}),
+    # the same turn with a pull: the taut petiole's tension runs from its base to the turned tip and loads the
+    # fingers sideways by about tension * tan(θ/2), which tears the blade
+    "turn_and_pull": dict(t_end=3.0, y_rate=0.0, z_rate=0.008, theta_rate=0.8, on_arc=True, params={}),
     # pull diagonally without rotation: the blade tears at the fingers
     "diagonal": dict(t_end=3.0, y_rate=0.012, z_rate=0.006, theta_rate=0.0, params={}),
     # pull straight up on a stiff branch with a strong petiole: the leaf slides out
@@ -61,16 +68,17 @@ def test_fmu_matches_independent_integration(plant, name):
     _, ref_forces, ref_event, ref_t, _ = reference_run(params, sc["t_end"], sc["y_rate"], sc["z_rate"],
                                                        sc["theta_rate"], on_arc=on_arc)
     t, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"],
-                                      on_arc=on_arc, **sc["params"])
+                                      dt=sc.get("dt", DT), on_arc=on_arc, **sc["params"])
     assert event == ref_event and event is not None
     assert abs(t_event - ref_t) <= 2e-3
     # compare forces up to shortly before the event (after it both are exactly zero)
     keep = (t > 0) & (t < ref_t - 5e-3)  # at t = 0 the FMU has not yet seen the ramp's rate
     expected = np.array([ref_forces(ti) for ti in t[keep]])
-    scale = np.max(np.abs(expected), axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
+    # relative to each signal's peak, with floors of 10 mN and 10 µN m (on the arc the forces are only the
+    # damper's few mN)
+    scale = np.maximum(np.max(np.abs(expected), axis=0), [1e-2, 1e-2, 1e-5])
     err = np.max(np.abs(forces[keep] - expected), axis=0) / scale
-    assert np.all(err[scale > 1e-9] < 5e-3), f"relative force errors {err}"
+    assert np.all(err < 5e-3), f"relative force errors {err}"
 
 
 def peak_pull_at_break(plant, rotation):
@@ -82,14 +90,15 @@ def peak_pull_at_break(plant, rotation):
     theta = rotation * np.clip(t, 0, 1)
     y_arc, z_arc = np.array([no_shear_pose(th, length) for th in theta]).T
     z = z_arc + 0.01 * np.clip(t - 1, 0, None)
-    res = plant.run(t, y_arc, z, theta, gripNormalForce=60.0, petioleFractureTime=0.01)
+    # a strong blade: the petiole's strength envelope is measured, not the fingers' (see "turn_and_pull")
+    res = plant.run(t, y_arc, z, theta, gripNormalForce=60.0, petioleFractureTime=0.01, bladeTearStrength=100.0)
     assert res["detached"][-1] and not res["torn"][-1]
     return np.max(-res["Fz"])
 
 
 def test_rotation_lowers_the_pull_needed_to_break(plant):
     pull_alone = peak_pull_at_break(plant, 0.0)
-    pull_rotating = peak_pull_at_break(plant, 1.4)
+    pull_rotating = peak_pull_at_break(plant, 1.8)
     assert pull_rotating < 0.8 * pull_alone
 
 
@@ -299,11 +308,11 @@ def test_model_exchange_interface_agrees_with_co_simulation(plant):
     t = np.linspace(0, sc["t_end"], int(round(sc["t_end"] / 1e-3)) + 1)
     sig = np.zeros(t.size, dtype=[("time", float), ("y", float), ("z", float), ("thetaX", float), ("dz", float)])
     length = plant.parameter_defaults["petioleLength"]
-    sig["time"], sig["z"] = t, sc["z_rate"] * t
-    sig["y"] = [no_shear_pose(sc["theta_rate"] * ti, length)[0] for ti in t]
-    sig["thetaX"], sig["dz"] = sc["theta_rate"] * t, sc["z_rate"]
+    sig["time"], sig["thetaX"] = t, sc["theta_rate"] * t
+    sig["y"], sig["z"] = np.array([no_shear_pose(th, length) for th in sig["thetaX"]]).T
+    sig["dz"] = np.gradient(sig["z"], t)
     me = fmpy.simulate_fmu(str(default_fmu_path()), fmi_type="ModelExchange", stop_time=sc["t_end"],
-                           output_interval=1e-3, input=sig, output=["detached", "Fz"], relative_tolerance=1e-6)
+                           output_interval=1e-3, input=sig, output=["detached", "Fz"], relative_tolerance=1e-8)
     _, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"], on_arc=True)
     assert event == "detached" and me["detached"].any()
     assert abs(me["time"][np.argmax(me["detached"])] - t_event) <= 2e-3

@@ -3,11 +3,11 @@ model Petiole "Petiole from its base on the branch node to the grip: large-rotat
   // Geometry. A beam under a pure end moment bends into a circular arc: turned by theta at the tip, its tip sits
   // at p_arc(theta) = L*(-(1 - cos theta)/theta, sin theta/theta) from the base, in the base frame (Y lateral, Z along
   // the unbent petiole). The petiole's loads come from the tip's deviation from that arc, so that a pure moment
-  // is exact at any rotation:
+  // is exact at any rotation (rotation sense about X; slope sense = its negative):
   //   deflection = lateral deviation, elongation = axial deviation (base frame);
-  //   tension    = axialStiffness*elongation (+ damping), along the base axis;
-  //   shear      = EI/(L^3 P(theta))*deflection + max(tension, 0)*deflection/L (the tension's string stiffness);
-  //   tip moment = EI*theta/L + L b(theta) EI/(L^3 P(theta))*deflection (rotation sense);
+  //   tension    = axialStiffness*elongation (+ damping);
+  //   shear      = EI/(L^3 P(theta))*deflection + max(tension, 0)*tipLateral/tipAxial;
+  //   tip moment = EI*theta/L + L b(theta) EI/(L^3 P(theta))*deflection;
   //   base moment from the statics of the deformed petiole: tip moment + tip force x actual tip position.
   // P(theta) = S_yy EI/L^3 and b(theta) are the lateral compliance of the arc under a lateral tip force at fixed
   // tip rotation and its moment coupling, exact to first order for the inextensible arc (1/12 and 1/2 at
@@ -15,11 +15,14 @@ model Petiole "Petiole from its base on the branch node to the grip: large-rotat
   //   P = [theta sin^2 - 2 sin (1 - cos) + theta/2 - sin(2 theta)/4]/theta^3 - b^2,  b = [theta sin - (1 - cos)]/theta^2.
   // The quotients are evaluated as their Taylor series in theta^2 (no 0/0 at theta = 0, no event), accurate to
   // 1e-14 for |theta| <= 3.6 rad.
-  // Approximations: the bent petiole is taken as stiff along the base axis (axialStiffness), whereas a real
-  // curved rod first straightens under a pull, softly, over about L - |p_arc| (2.3 mm at 1.5 rad for L = 25 mm);
-  // the tension acts along the base axis, tilted only by the string term, so a pull on a turned petiole bends the
-  // base through the arc's lateral offset; the base node is taken as rigid in rotation by BranchTip, and
-  // its rotation, if any, turns the base frame.
+  // The tension acts on the line from the base to the tip, as in a taut rod (its lateral component is the
+  // second shear term): a pull then adds no lever arm about the base, and a pull on a turned petiole
+  // loads the fingers sideways by about tension*tan(theta/2), as the elastica does (within 7 % up to 1.5 rad).
+  // Approximations: the bent petiole is taken as stiff along its base axis (axialStiffness), whereas a curved
+  // rod first straightens under a pull, softly, over about L - |p_arc| (2.3 mm at 1.5 rad for L = 25 mm); the
+  // elastica's shift of the tip along the base axis under a lateral load is left out; the bending boundary
+  // layers of a taut rod (base moment growing like sqrt(EI*tension)) are not modelled; the base node is taken as
+  // rigid in rotation by BranchTip, and its rotation, if any, turns the base frame.
   parameter TeaPlucking.SI.Length length(final min=1e-3) = 0.025 "Free length from the petiole base to the grip point";
   parameter TeaPlucking.SI.TranslationalSpringConstant axialStiffness(final min=1, final max=5e4) = 3e4 "Axial stiffness of petiole and leaf base (assumption: far stiffer than the branch)";
   parameter TeaPlucking.SI.TranslationalDampingConstant axialDamping(final min=0, final max=50) = 20 "Axial material damping (damps the node's fast mode)";
@@ -111,8 +114,9 @@ equation
   elongation = tipAxial - arcAxial;
   lateralStiffness = lateralScale/lateralCompliance;
   tension = engagement*(axialStiffness*elongation + axialDamping*elongationRate);
-  // the string term keeps a pulled straight petiole's tension on the line through its base (no lever arm)
-  shear = engagement*lateralStiffness*deflection + max(tension, 0)*deflection/length;
+  // the tension on the line through the base (the floor on tipAxial only matters near theta = pi, or once the hand
+  // pushes the tip down to the base)
+  shear = engagement*lateralStiffness*deflection + max(tension, 0)*tipLateral/max(tipAxial, 0.05*length);
   tipMoment = -engagement*(arcMomentScale*rotation + length*momentCoupling*lateralStiffness*deflection);
   // statics of the deformed petiole: tip moment plus the tip force's moment about the base
   baseMoment = tipMoment + tipAxial*shear - tipLateral*tension;
