@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_bvp
 
-from plant_reference import no_shear_pose
+from plant_reference import arc_functions, no_shear_pose
 from tea_cosim.plant import OUTPUTS, Plant, SignalMap
 
 #: Hold the petiole's base still and keep the petiole from breaking while its geometry is probed.
@@ -114,9 +114,15 @@ def test_turning_without_lowering_the_hand_pulls_the_foreshortening(plant, k):
     series = k * ka / (k + ka)
     assert -res["Fz"][-1] == pytest.approx(series * foreshortening, rel=1e-3)
     assert res["branchLift"][-1] == pytest.approx(series * foreshortening / k, rel=1e-3)
-    # the tension runs on the line from the base to the tip: the hand is pulled sideways by the chord's slope
-    chord_slope = -length * (1 - np.cos(theta_end)) / theta_end / (length - res["branchLift"][-1])
-    assert res["Fy"][-1] / res["Fz"][-1] == pytest.approx(chord_slope, rel=0.02)
+    # the tension runs on the line from the base to the tip, which pulls the hand sideways by the chord's slope;
+    # the branch node gives way sideways (lateral stiffness k_b) against that pull and the petiole's bending
+    # stiffness k_lat, which shortens the chord's lateral reach: V (1 + (k_lat + N / rho_z) / k_b) = N (-L A) / rho_z
+    _, _, compliance, _ = arc_functions(theta_end)
+    k_lat = plant.parameter_defaults["petioleBendingStiffness"] / (length**3 * compliance)
+    k_b, tension = RIGID_BRANCH["branchLateralStiffness"], -res["Fz"][-1]
+    rho_z = length - res["branchLift"][-1]
+    lateral = tension * (-length * (1 - np.cos(theta_end)) / theta_end) / rho_z / (1 + (k_lat + tension / rho_z) / k_b)
+    assert -res["Fy"][-1] == pytest.approx(lateral, rel=1e-3)
 
 
 def test_bending_share_tells_a_bend_from_a_pull(plant):
