@@ -58,6 +58,37 @@ def elastica(theta, fy=0.0, tip_moment=None):
     return sol.y[:3, -1], float(sol.y[3, 0])
 
 
+def elastica_at_pose(theta, tip):
+    """Solve the clamped elastica with the tip held at ``tip`` (y, z per L) and rotation ``theta``.
+
+    Parameters
+    ----------
+    theta : float
+        Tip rotation (rad).
+    tip : array_like, shape (2,)
+        Tip position per L.
+
+    Returns
+    -------
+    force : numpy.ndarray, shape (2,)
+        Tip force (Fy, Fz) per EI/L² that holds the tip there.
+    base_moment : float
+        Bending moment at the base per EI/L (rotation sense).
+    """
+    def rhs(s, x, p):
+        y, z, phi, m = x
+        return np.vstack([-np.sin(phi), np.cos(phi), m, np.sin(phi) * p[1] + np.cos(phi) * p[0]])
+
+    def bc(xa, xb, p):
+        return np.array([xa[0], xa[1], xa[2], xb[0] - tip[0], xb[1] - tip[1], xb[2] - theta])
+
+    s = np.linspace(0, 1, 101)
+    guess = np.vstack([(np.cos(theta * s) - 1) / theta, np.sin(theta * s) / theta, theta * s, theta + 0 * s])
+    sol = solve_bvp(rhs, bc, s, guess, p=[0.0, 0.0], tol=1e-10, bc_tol=1e-12, max_nodes=200000)
+    assert sol.success, sol.message
+    return sol.p, float(sol.y[3, 0])
+
+
 def probe(plant, y, z, theta):
     """The petiole's loads at one hand pose, from a still branch (one 0.1 ms step after the reset)."""
     plant.reset(**RIGID_BRANCH)
@@ -96,6 +127,20 @@ def test_lateral_load_on_the_bent_petiole_follows_the_elastica(plant, theta, fy,
     assert abs(out["petioleTension"]) < 1e-9
     assert -out["Fy"] == pytest.approx(fy * ei / length**2, rel=tolerance)
     assert out["petioleBaseMoment"] == pytest.approx(-base * ei / length, rel=tolerance)
+
+
+@pytest.mark.parametrize("theta", [0.5, 1.0, 1.5])
+def test_a_small_pull_on_the_bent_petiole_is_directed_as_the_elastica_says(plant, theta):
+    # lift the hand slightly above the arc's tip: the elastica's tip force leans along the arc's chord, pulling
+    # the hand sideways; the model's tension runs from the base to the tip (slope -tan(θ/2) on the arc). Its
+    # magnitude is not compared: the model is stiff along the base axis where the inextensible elastica bends
+    length = plant.parameter_defaults["petioleLength"]
+    y_arc, z_arc = no_shear_pose(theta, length)
+    lift = 1e-3
+    force, _ = elastica_at_pose(theta, [y_arc / length, 1 + z_arc / length + lift])
+    out = probe(plant, y_arc, z_arc + lift * length, theta)
+    assert out["petioleTension"] > 0
+    assert out["Fy"] / out["Fz"] == pytest.approx(force[0] / force[1], rel=0.10)
 
 
 @pytest.mark.parametrize("k", [100.0, 900.0])
