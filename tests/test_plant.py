@@ -289,6 +289,19 @@ def test_every_corner_of_the_parameter_bounds_is_stable(plant, corner):
     assert not (rest["detached"].any() or rest["torn"].any() or rest["pulledOut"].any())
     pull = plant.run(t, -0.0005 * t, 0.001 * t, 0.05 * t, gripNormalForce=5.0, **leaf)
     assert np.all(np.isfinite(pull["Fz"])) and np.max(np.abs(pull["Fz"])) < 10.0
+    # a turn to 3 rad along the pure-bending arc with a light pull, where the taut petiole's string stiffness
+    # (tension / tip height) is largest: close to a 20 times finer internal step (within 5 % and 10 mN: the
+    # lightly damped node rings on each 10 ms kink of the sampled pose, and RK4 damps that ringing a little at the
+    # coarse step); the firm grip keeps the leaf from slipping, whose own mode is not part of this check
+    theta = 3.0 * t
+    y, z = np.array([no_shear_pose(th, plant.parameter_defaults["petioleLength"]) for th in theta]).T
+    strong = dict(gripNormalForce=200.0, bladeTearStrength=100.0, petioleBendingStrength=10.0, **leaf)
+    turn = plant.run(t, y, z + 0.002 * t, theta, **strong)
+    with Plant(internal_step=2.5e-5) as fine:
+        ref = fine.run(t, y, z + 0.002 * t, theta, **strong)
+    assert not (turn["detached"].any() or turn["torn"].any() or turn["pulledOut"].any())
+    for name in ("Fy", "Fz"):
+        assert np.max(np.abs(turn[name] - ref[name])) <= 0.05 * np.max(np.abs(ref[name])) + 1e-2, name
 
 
 def test_internal_step_beyond_the_stable_default_is_refused():
