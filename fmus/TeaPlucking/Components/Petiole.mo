@@ -17,12 +17,16 @@ model Petiole "Petiole from its base on the branch node to the grip: large-rotat
   // 1e-14 for |theta| <= 3.6 rad.
   // The tension acts on the line from the base to the tip, as in a taut rod (its lateral component is the
   // second shear term): a pull then adds no lever arm about the base, and a pull on a turned petiole
-  // loads the fingers sideways by about tension*tan(theta/2), as the elastica does (within 7 % up to 1.5 rad).
+  // loads the fingers sideways by about tension*tan(theta/2), as the elastica does (within 8 % up to 1.5 rad;
+  // beyond, the elastica leans less: 1.3 against tan(1.25) = 3.0 at 2.5 rad).
   // Approximations: the bent petiole is taken as stiff along its base axis (axialStiffness), whereas a curved
   // rod first straightens under a pull, softly, over about L - |p_arc| (2.3 mm at 1.5 rad for L = 25 mm); the
   // elastica's shift of the tip along the base axis under a lateral load is left out; the bending boundary
-  // layers of a taut rod (base moment growing like sqrt(EI*tension)) are not modelled; the base node is taken as
-  // rigid in rotation by BranchTip, and its rotation, if any, turns the base frame.
+  // layers of a taut rod (base moment growing like sqrt(EI*tension)) are not modelled, nor the small extra bending
+  // a pull gives a bent elastica (0.13 L per newton at 1.5 rad); the damper sees the rate given as
+  // elongationRate (LeafOnBranch: the hand's vertical rate less the node's), not the arc's foreshortening rate,
+  // so a turn along the arc at rate w meets axialDamping*L*|d(sin theta/theta)/d theta|*w of axial force; the
+  // base node is taken as rigid in rotation by BranchTip, and its rotation, if any, turns the base frame.
   parameter TeaPlucking.SI.Length length(final min=1e-3) = 0.025 "Free length from the petiole base to the grip point";
   parameter TeaPlucking.SI.TranslationalSpringConstant axialStiffness(final min=1, final max=5e4) = 3e4 "Axial stiffness of petiole and leaf base (assumption: far stiffer than the branch)";
   parameter TeaPlucking.SI.TranslationalDampingConstant axialDamping(final min=0, final max=50) = 20 "Axial material damping (damps the node's fast mode)";
