@@ -62,6 +62,9 @@ __all__ = [
     "calibrate",
     "CalibrationResult",
     "designed_motions",
+    "conflict_scan",
+    "GIVES_WAY",
+    "TARGET_BY_ID",
     "CALIBRATION_VERSION",
 ]
 
@@ -133,17 +136,23 @@ def designed_motions(time, positions):
     -------
     dict of str to numpy.ndarray, each shape (n, 3)
         ``taught`` (as is), ``wide_y`` (1.5 x Y), ``diagonal`` (Y and Z, no rotation), ``vertical`` (Z only),
-        ``half`` (every DoF halved).
+        ``half`` (the taught path stopped where the rotation reaches half its final value, then held: half the
+        displacement along the same path; scaling every DoF by 0.5 instead would leave the no-shear arc, whose
+        Y and Z are not linear in theta).
     """
     p = np.asarray(positions, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] != np.asarray(time).shape[0]:
         raise InputError(f"Parameter `positions`: expected shape ({np.asarray(time).shape[0]}, 3), got {p.shape}")
+    theta = np.abs(p[:, 2] - p[0, 2])
+    stop = int(np.argmax(theta >= 0.5 * theta[-1])) if theta[-1] > 0 else 0
+    half = p.copy()
+    half[stop:] = p[stop]
     return {
         "taught": p.copy(),
         "wide_y": p * [1.5, 1.0, 1.0],
         "diagonal": p * [1.0, 1.0, 0.0],
         "vertical": p * [0.0, 1.0, 0.0],
-        "half": p * 0.5,
+        "half": half,
     }
 
 
@@ -543,13 +552,17 @@ TARGETS = (
 )
 
 
+#: The targets by id.
+TARGET_BY_ID = {t.id: t for t in TARGETS}
+
+
 def _table(evidence, targets=TARGETS):
     rows = []
     for t in targets:
         r = t.measure(evidence)
         rows.append({"id": t.id, "paper": t.statement, "source": t.source, "quantity": t.quantity,
                      "tolerance": t.target, "ours": r["value"], "holds": r["holds"], "detail": r["detail"],
-                     "shortfall": r["shortfall"], "calibrated": t.calibrated})
+                     "shortfall": r["shortfall"], "calibrated": t.calibrated, "gives_way": bool(t.gives_way)})
     return pd.DataFrame(rows)
 
 
@@ -572,7 +585,8 @@ def check_world(world=None, seed=0, cosim=None, n_measure=100, n_mechanisms=40, 
     -------
     pandas.DataFrame
         One row per target: ``id``, ``paper``, ``source``, ``quantity``, ``tolerance``, ``ours`` (the measured
-        value), ``holds`` (bool, None when not measured), ``detail``, ``shortfall``, ``calibrated``.
+        value), ``holds`` (bool, None when not measured), ``detail``, ``shortfall``, ``calibrated``,
+        ``gives_way`` (the statement cannot hold together with the others: see :data:`GIVES_WAY`).
     """
     ev = evidence if evidence is not None else gather_evidence(world, seed, cosim, n_measure, n_mechanisms)
     return _table(ev)
@@ -610,6 +624,55 @@ def check_world_seeds(world=None, seeds=range(10), cosim=None, n_measure=40, n_m
                     min=("ours", "min"), median=("ours", "median"), max=("ours", "max"))
                .reset_index())
     return summary, long
+
+
+def conflict_scan(world=None, parameter="teacher__foreshortening_compensation", values=(1.0, 0.8, 0.6, 0.4),
+                  seed=0, cosim=None, targets=("D1-z", "D1-theta", "T1-high", "T2")):
+    """How targets and the teachers' discards move as one parameter is varied: the evidence of a conflict.
+
+    Parameters
+    ----------
+    world : str or World, optional
+    parameter : str
+        A parameter name of :meth:`tea_cosim.world.World.with_parameters`.
+    values : sequence of float
+        Its values.
+    seed : int
+        Teach seed (the same at every value).
+    cosim : tea_cosim.cosim.CoSimulation, optional
+    targets : sequence of str
+        Target ids to measure at each value.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per value: the parameter, ``discarded_share`` (torn or slipped demonstrations over all tried),
+        ``final_z_low_cm``, ``final_z_high_cm`` and each target's value and whether it holds (``<id>``,
+        ``<id> holds``); a value at which teaching failed altogether has NaN values.
+    """
+    from .cosim import CoSimulation
+
+    w0 = get_world(world)
+    cosim = CoSimulation() if cosim is None else cosim
+    rows = []
+    for v in values:
+        row = {parameter: float(v)}
+        try:
+            ev = gather_evidence(w0.with_parameters(**{parameter: v}), seed, cosim, n_measure=0, n_mechanisms=0,
+                                 learn=False, population_draw=2000, max_attempts_per_demo=60)
+        except TeaCosimError:
+            row["discarded_share"] = 1.0
+            rows.append(row)
+            continue
+        lost, kept = sum(ev.demos.discarded.values()), len(ev.group("all"))
+        row["discarded_share"] = lost / (lost + kept)
+        row["final_z_low_cm"] = 100 * float(np.mean(_finals(ev.group("low"))[:, 1]))
+        row["final_z_high_cm"] = 100 * float(np.mean(_finals(ev.group("high"))[:, 1]))
+        for tid in targets:
+            r = TARGET_BY_ID[tid].measure(ev)
+            row[tid], row[f"{tid} holds"] = r["value"], r["holds"]
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 # ------------------------------------------------------------------------------------------------ the fit
@@ -656,10 +719,13 @@ FREE_PARAMETERS = (
     FreeParameter("population__ranges__petioleLength__mature", "m", (0.02, 0.035), False,
                   "how far from the node the fingers hold a mature leaf is not reported; sets the sideways motion "
                   "of stiff branches (D1-translation)"),
-    FreeParameter("population__ranges__bladeTearStrength__young", "N", (0.03, 0.4), True,
+    FreeParameter("teacher__lateral_yield", "N/m", (25.0, 400.0), True,
+                  "how stiffly a person's hand holds its sideways path against the felt pull is not reported; a "
+                  "softer hand absorbs the misjudged no-shear path (teaching without tearing)"),
+    FreeParameter("population__ranges__bladeTearStrength__young", "N", (0.02, 0.4), True,
                   "the load across a young blade that tears it at the fingers is not measured; sets which motions "
                   "tear (P1) and how often a teacher's own demonstration tears"),
-    FreeParameter("population__ranges__bladeTearStrength__mature", "N", (0.05, 0.6), True,
+    FreeParameter("population__ranges__bladeTearStrength__mature", "N", (0.03, 0.6), True,
                   "the same for a mature blade"),
 )
 

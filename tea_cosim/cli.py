@@ -187,11 +187,15 @@ def _check_world(args):
     width = max(len(i) for i in table["id"])
     for row in table.itertuples():
         mark = {True: "ok  ", False: "FAIL", None: "n/a "}[row.holds if row.holds is None else bool(row.holds)]
-        print(f"{mark} {row.id:<{width}}  {row.detail}")
-    failed = [r.id for r in table.itertuples() if r.holds is not None and not bool(r.holds)]
+        if row.gives_way and not row.holds:
+            mark = "GIVES WAY"
+        print(f"{mark:<9} {row.id:<{width}}  {row.detail}")
+    failed = [r.id for r in table.itertuples() if r.holds is not None and not bool(r.holds) and not r.gives_way]
+    given = [r.id for r in table.itertuples() if r.gives_way and not r.holds]
     if failed:
         raise TeaCosimError(f"{len(failed)} target(s) failed: {', '.join(failed)}")
-    print(f"all {len(table)} targets hold in world {args.world or 'calibrated'!r} (seed {args.seed})")
+    note = f"; {', '.join(given)} give(s) way (tea_cosim.calibration.GIVES_WAY says why)" if given else ""
+    print(f"every other target holds in world {args.world or 'calibrated'!r} (seed {args.seed}){note}")
 
 
 def _calibrate(args):

@@ -259,12 +259,13 @@ def _uncalibrated():
     ranges = dict(LeafPopulation().ranges)
     # mature leaves are larger, so the fingers, placed by the leaf's shape, hold them farther from the node
     ranges["petioleLength"] = (0.018, 0.032, 0.08)
-    ranges["bladeTearStrength"] = (0.08, 0.15, 0.12)
+    ranges["bladeTearStrength"] = (0.04, 0.07, 0.12)
     return World(
         name="uncalibrated",
         teacher=TeacherModel(pull_mode="displacement", coordination="arc", rotation_rate=0.75,
                              rotation_rate_exponent=-0.25, lift_rate=0.0001, lift_rate_exponent=-1.0, k_ref=50.0,
-                             foreshortening_compensation=1.0, length_perception=0.015, coordination_scatter=0.01),
+                             foreshortening_compensation=1.0, length_perception=0.015, coordination_scatter=0.01,
+                             lateral_yield=60.0),
         population=LeafPopulation(k_min=20.0, k_max=500.0, ranges=ranges),
         procedure=PAPER_PROCEDURE,
         k_bands={"low": (20.0, 60.0), "mid": (60.0, 180.0), "high": (180.0, 550.0)},

@@ -1,0 +1,36 @@
+"""The calibration targets over teach seeds 0-9: how robust the calibrated world is, as pass counts.
+
+Prints a line per target, then one JSON object as the last line:
+``{"world": ..., "seeds": [...], "targets": {id: {"passes": n, "of": m, "gives_way": bool}}, "all_hold": bool,
+"seconds": s}``. ``--fast`` uses three seeds and fewer leaves.
+"""
+
+import argparse
+import json
+import time
+
+from tea_cosim.calibration import GIVES_WAY, check_world_seeds
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--world", default="calibrated")
+    parser.add_argument("--fast", action="store_true")
+    args = parser.parse_args()
+    seeds = list(range(3)) if args.fast else list(range(10))
+    t0 = time.perf_counter()
+    summary, _ = check_world_seeds(args.world, seeds=seeds, n_measure=20 if args.fast else 60,
+                                   n_mechanisms=10 if args.fast else 30)
+    seconds = time.perf_counter() - t0
+    targets = {}
+    for row in summary.itertuples():
+        targets[row.id] = {"passes": int(row.passes), "of": int(row.seeds), "gives_way": row.id in GIVES_WAY,
+                           "median": None if row.median != row.median else float(row.median)}
+        print(f"{row.id:<16} {row.passes}/{row.seeds}  median {row.median:.3g}")
+    ok = all(v["passes"] == v["of"] for k, v in targets.items() if not v["gives_way"])
+    print(json.dumps({"world": args.world, "seeds": seeds, "targets": targets, "all_hold": ok,
+                      "seconds": round(seconds, 1)}))
+
+
+if __name__ == "__main__":
+    main()
