@@ -91,14 +91,13 @@ class SignalMap:
         return [self.outputs.index(w) for w in self.wrench]
 
 
-def _cleanup(slave_ref, tmpdir):
-    slave = slave_ref()
-    if slave is not None:
-        try:
-            slave.freeInstance()
-            slave.freeLibrary()
-        except Exception:  # pragma: no cover - best effort at interpreter exit
-            pass
+def _cleanup(slave, tmpdir):
+    # the finalizer holds the slave itself (not the Plant, which must stay collectable): a weak reference
+    # would already be dead when this runs, and the instance and library would never be freed
+    try:
+        slave.freeInstance()  # fmpy's freeInstance also unloads the library
+    except Exception:  # pragma: no cover - best effort at interpreter exit
+        pass
     shutil.rmtree(tmpdir, ignore_errors=True)
 
 
@@ -111,8 +110,9 @@ class Plant:
         The FMU; the project's committed ``fmus/LeafOnBranch.fmu`` by default. Any FMI 2.0 Co-Simulation FMU
         whose variables match ``signals`` can be used.
     internal_step : float, optional
-        The FMU's internal RK4 step (s), set through its ``internalStepSize`` parameter; the FMU's default
-        (0.5 ms) when None.
+        The FMU's internal RK4 step (s), set through its ``internalStepSize`` parameter and refused outside
+        that parameter's declared bounds ([1e-6, 5e-4] s for the project FMU); the FMU's default (0.5 ms)
+        when None.
     check : bool, optional
         Check that the FMU is present, valid and built from the current Modelica sources; by default only
         for the project's own FMU.
@@ -144,7 +144,7 @@ class Plant:
         if check is None:
             check = self.fmu_path.resolve() == default_fmu_path().resolve()
         if check:
-            check_fmu(self.fmu_path, validate=False)
+            check_fmu(self.fmu_path, validate=False, toolchain=False)
         try:
             md = read_model_description(str(self.fmu_path))
         except Exception as exc:
@@ -176,11 +176,12 @@ class Plant:
         except Exception as exc:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
             raise FMUError(f"cannot load the binary of {self.fmu_path}: {exc}") from exc
-        self._messages = []
+        self._messages = messages = []
 
+        # the logger must not refer to the Plant: the slave keeps it, and the finalizer keeps the slave
         def logger(env, name, status, category, message):
-            self._messages.append(message.decode("utf-8", "replace") if message else "")
-            del self._messages[:-20]
+            messages.append(message.decode("utf-8", "replace") if message else "")
+            del messages[:-20]
 
         self._logger = fmi2CallbackLoggerTYPE(logger)  # kept alive with the instance
         self._callbacks = fmi2CallbackFunctions()
@@ -192,7 +193,7 @@ class Plant:
         except Exception as exc:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
             raise FMICallError("fmi2Instantiate", 3, message="; ".join(self._messages) or str(exc)) from exc
-        self._finalizer = weakref.finalize(self, _cleanup, weakref.ref(self._slave), self._tmpdir)
+        self._finalizer = weakref.finalize(self, _cleanup, self._slave, self._tmpdir)
         self._fn = self._slave._functions
         self._component = self._slave.component
         vr = lambda names: (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])  # noqa: E731
@@ -222,10 +223,13 @@ class Plant:
             if var is None:
                 self.close()
                 raise InputError(f"Parameter `internal_step`: {self.fmu_path.name} has no internalStepSize parameter")
+            lo = float(var.min) if var.min is not None else 0.0
             hi = float(var.max) if var.max is not None else np.inf
-            if not (isinstance(internal_step, (int, float)) and 0 < internal_step <= hi):
+            ok = isinstance(internal_step, (int, float)) and not isinstance(internal_step, bool)
+            if not (ok and np.isfinite(internal_step) and lo <= internal_step <= hi and internal_step > 0):
                 self.close()
-                raise InputError(f"Parameter `internal_step`: must be in (0, {hi:g}] s, got {internal_step!r}")
+                raise InputError(f"Parameter `internal_step`: must be a number within [{lo:g}, {hi:g}] s "
+                                 f"(the FMU's declared bounds), got {internal_step!r}")
         self._internal_step = internal_step
         self.time = 0.0
         self._initialized = False
@@ -282,8 +286,9 @@ class Plant:
                 unit = f" {var.unit}" if var.unit else ""
                 raise InputError(f"Parameter `{name}`: must be finite and within [{lo:g}, {hi:g}]{unit}, got {value!r}")
             values[name] = v
-        if self._initialized:
-            self._call("fmi2Reset")
+        # always from a fresh instance: the FMU's state machine allows setting parameters only before
+        # initialization, and a failed attempt may have left it in initialization mode or in error
+        self._call("fmi2Reset")
         self._initialized = False
         self.time = 0.0
         self._call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0)

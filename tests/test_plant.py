@@ -271,7 +271,7 @@ def test_every_corner_of_the_parameter_bounds_is_stable(plant, corner):
 
 
 def test_internal_step_beyond_the_stable_default_is_refused():
-    with pytest.raises(InputError, match=r"Parameter `internal_step`: must be in \(0, 0.0005\] s, got 0.05"):
+    with pytest.raises(InputError, match=r"Parameter `internal_step`: must be a number within \[1e-06, 0.0005\] s .*got 0.05"):
         Plant(internal_step=0.05)
 
 

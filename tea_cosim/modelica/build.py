@@ -1,12 +1,15 @@
 """Build, stamp and check the plant FMU.
 
 ``build_fmu`` turns the Modelica package in ``fmus/TeaPlucking`` into ``fmus/LeafOnBranch.fmu``: an FMI 2.0
-Co-Simulation FMU with a compiled Linux binary, its C sources, and a stamp (``resources/build.json`` inside
-the archive, and ``fmus/LeafOnBranch.fmu.json`` beside it) recording the SHA-256 of the Modelica sources and
-of the C layer it was built from. ``check_fmu`` says whether a committed FMU is missing, invalid or stale.
+Co-Simulation and Model Exchange FMU with a compiled Linux binary, its C sources, and a stamp
+(``resources/build.json`` inside the archive, and ``fmus/LeafOnBranch.fmu.json`` beside it) recording the
+SHA-256 of the Modelica sources, what else went into the build (:func:`build_inputs`) and the hash of every
+other member of the archive. The archive is byte-reproducible: the same inputs give the same bytes.
+``check_fmu`` says whether an FMU is missing, invalid (a member modified) or stale.
 """
 
-import datetime
+import ast
+import functools
 import hashlib
 import json
 import os
@@ -32,15 +35,24 @@ __all__ = [
     "default_fmu_path",
     "default_source_dir",
     "source_hash",
+    "build_inputs",
+    "CFLAGS",
     "MODEL_NAME",
     "INTERNAL_STEP_DEFAULT",
+    "INTERNAL_STEP_MIN",
+    "MAX_SUBSTEPS",
 ]
 
 MODEL_NAME = "TeaPlucking.LeafOnBranch"
 MODEL_IDENTIFIER = "LeafOnBranch"
 #: Fixed step of the FMU's internal RK4 (s): the node's fast axial mode is near 160 Hz, so 0.5 ms keeps
-#: omega*h below 0.6 and the slip law's time constant above 1.5 steps.
+#: omega*h below 0.6 and the slip law's time constant above 1.5 steps. It is also the largest step allowed:
+#: larger ones leave the RK4 stability region at the corners of the parameter bounds.
 INTERNAL_STEP_DEFAULT = 5e-4
+#: Smallest internal step the FMU accepts (s): below it a 10 ms communication step costs over 10^4 substeps.
+INTERNAL_STEP_MIN = 1e-6
+#: Most internal steps one fmi2DoStep may take (a bound on its run time, and on the substep counter).
+MAX_SUBSTEPS = 1e7
 _HERE = Path(__file__).resolve().parent
 _C_LAYER = _HERE / "fmi2_cosim.c"
 _FIXED_ZIP_TIME = (2020, 1, 1, 0, 0, 0)
@@ -115,16 +127,74 @@ def source_hash(source_dir=None):
     return _sha256_files(files, root)
 
 
-#: Version of the translation (flattening, explicit solve, code layout). Bump it when a change to the build's
-#: Python code changes the generated FMU: the stamp then marks older FMUs stale. Edits that cannot change the
-#: output (documentation) leave it alone, so they do not make the committed FMU stale.
-BUILD_FORMAT_VERSION = "3"
+#: Compiler flags. Symbols are hidden unless the FMI headers export them, so the binary exports the fmi2*
+#: functions alone (CasADi's generated functions stay private to it).
+CFLAGS = ("-shared", "-fPIC", "-O2", "-std=c99", "-fvisibility=hidden")
+_BUILD_CODE = ("flatten.py", "explicit.py", "build.py")
+_TOOLCHAIN = ("casadi", "pymoca", "cc")
+_STAMP_MEMBER = "resources/build.json"
+_FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 
-def _layer_hash():
-    h = hashlib.sha256(f"tea_cosim build format {BUILD_FORMAT_VERSION}\0".encode())
-    h.update(_C_LAYER.read_bytes())
-    return h.hexdigest()
+def _code_digest(path):
+    """SHA-256 of a Python file's syntax tree less its docstrings: comments and documentation do not count,
+    any change to the code does (the tree's form is that of the running Python's ``ast`` module)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()
+
+
+def _sha256_bytes(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_version(cc):
+    """First line of ``cc --version``, or None when there is no such compiler."""
+    if shutil.which(cc) is None:
+        return None
+    proc = subprocess.run([cc, "--version"], capture_output=True, text=True)
+    return proc.stdout.splitlines()[0].strip() if proc.returncode == 0 and proc.stdout else None
+
+
+def _compiler():
+    return os.environ.get("CC", "gcc")
+
+
+def build_inputs():
+    """Everything besides the Modelica sources that goes into the FMU, as recorded in its stamp.
+
+    Returns
+    -------
+    dict of str to str or None
+        ``c_layer_sha256`` (``fmi2_cosim.c``), ``build_code_sha256`` (the syntax trees of ``flatten.py``,
+        ``explicit.py`` and ``build.py`` less their docstrings), ``fmi_headers_sha256`` (fmpy's FMI 2.0
+        headers), ``cflags``, and the versions of ``casadi``, ``pymoca`` and the C compiler ``cc`` (the first
+        line of ``$CC --version``; None when there is no compiler).
+    """
+    from importlib.metadata import version
+
+    code = hashlib.sha256()
+    for name in _BUILD_CODE:
+        code.update(f"{name}\0{_code_digest(_HERE / name)}\0".encode())
+    return {
+        "c_layer_sha256": _sha256_bytes(_C_LAYER.read_bytes()),
+        "build_code_sha256": code.hexdigest(),
+        "fmi_headers_sha256": _sha256_files([_fmi_headers() / h for h in _FMI_HEADERS], _fmi_headers()),
+        "cflags": " ".join(CFLAGS),
+        "casadi": ca.__version__,
+        "pymoca": version("pymoca"),
+        "cc": _compiler_version(_compiler()),
+    }
+
+
+def _inputs_digest(inputs):
+    return _sha256_bytes(json.dumps(inputs, sort_keys=True).encode())
 
 
 # ---------------------------------------------------------------------------------------------- layout
@@ -134,6 +204,8 @@ def _layout(model):
     vr = {"param0": 0, "input0": n_p, "state0": n_p + n_u, "alg0": n_p + n_u + n_x}
     vr["step"] = vr["alg0"] + n_a
     vr["der0"] = vr["step"] + 1  # the states' derivatives, for Model Exchange
+    # Booleans after every Real, so that no Boolean reference is also a Real one (fmi2GetReal on it fails)
+    vr["bool0"] = vr["der0"] + n_x
     return vr
 
 
@@ -174,7 +246,12 @@ def _model_info_h(model, guid, work, iwork):
         f"#define VR_ALG0 {vr['alg0']}u",
         f"#define VR_STEP {vr['step']}u",
         f"#define VR_DER0 {vr['der0']}u",
+        f"#define VR_BOOL0 {vr['bool0']}u",
+        f"#define N_EVENTS {model.n_events}",
         f"#define INTERNAL_STEP_START {_num(INTERNAL_STEP_DEFAULT)}",
+        f"#define INTERNAL_STEP_MIN {_num(INTERNAL_STEP_MIN)}",
+        f"#define INTERNAL_STEP_MAX {_num(INTERNAL_STEP_DEFAULT)}",
+        f"#define MAX_SUBSTEPS {_num(MAX_SUBSTEPS)}",
         f"#define WORK_SIZE {max(work, 1)}",
         f"#define IWORK_SIZE {max(iwork, 1)}",
         "",
@@ -190,6 +267,7 @@ def _model_info_h(model, guid, work, iwork):
     text += _c_array("INPUT_NAMES", "char *const", [_c_string(u.name) for u in model.inputs])
     text += _c_array("CHECK_MESSAGES", "char *const", [_c_string(m) for _, m in model.asserts])
     text += _c_array("BOOLEAN_ALG_INDEX", "int", [str(i) for i in booleans])
+    text += _c_array("BOOLEAN_NAMES", "char *const", [_c_string(model.algebraics[i].name) for i in booleans])
     return text
 
 
@@ -235,14 +313,14 @@ def _model_description(model, guid, source_digest, source_files):
     for i, a in enumerate(model.algebraics):
         causality = "output" if a.is_output else "local"
         if a.is_boolean:
-            variables.append((_scalar(a.name, n_bool, a.description, causality, "discrete", "calculated",
+            variables.append((_scalar(a.name, vr["bool0"] + n_bool, a.description, causality, "discrete", "calculated",
                                       "<Boolean/>"), a.is_output))
             n_bool += 1
         else:
             variables.append((_scalar(a.name, vr["alg0"] + i, a.description, causality, "continuous",
                                       "calculated", _real(a, None, with_bounds=False)), a.is_output))
     # larger steps than the default leave the RK4 stability region at the corners of the parameter bounds
-    step_var = type("V", (), {"quantity": "Time", "unit": "s", "min": 1e-6, "max": INTERNAL_STEP_DEFAULT})()
+    step_var = type("V", (), {"quantity": "Time", "unit": "s", "min": INTERNAL_STEP_MIN, "max": INTERNAL_STEP_DEFAULT})()
     variables.append((_scalar("internalStepSize", vr["step"],
                               "Fixed step of the FMU's internal Runge-Kutta integrator (not a Modelica variable)",
                               "parameter", "fixed", "exact", _real(step_var, INTERNAL_STEP_DEFAULT)), False))
@@ -277,7 +355,7 @@ def _model_description(model, guid, source_digest, source_files):
         "  description=\"A tea leaf gripped near its petiole on a compliant branch (tea_cosim plant)\"\n"
         f"  generationTool=\"tea_cosim build (pymoca + CasADi {ca.__version__}); Modelica sources sha256 "
         f"{source_digest}\"\n"
-        "  variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n"
+        f"  variableNamingConvention=\"structured\" numberOfEventIndicators=\"{model.n_events}\">\n"
         f"  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" canHandleVariableCommunicationStepSize=\"true\"\n"
         "    canInterpolateInputs=\"true\" maxOutputDerivativeOrder=\"0\" canGetAndSetFMUstate=\"false\"\n"
         "    canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"false\">\n"
@@ -305,10 +383,12 @@ def _model_description(model, guid, source_digest, source_files):
 
 
 def _generate_c(model, folder):
-    """Write model.c with the three CasADi functions; return the work-array sizes."""
+    """Write model.c with the CasADi functions (Co-Simulation and Model Exchange forms); return the work-array
+    sizes."""
     gen = ca.CodeGenerator("model.c", {"with_header": False})
     work, iwork = 0, 0
-    for fn in (model.rhs, model.algebraics_fn, model.checks):
+    for fn in (model.rhs, model.algebraics_fn, model.checks, model.rhs_frozen, model.algebraics_frozen,
+               model.events):
         args = fn.sx_in()
         renamed = ca.Function("tea_" + fn.name(), args, fn.call(args))
         gen.add(renamed)
@@ -329,17 +409,18 @@ def _fmi_headers():
 
 
 def _compile(src, binary):
-    cc = os.environ.get("CC", "gcc")
+    cc = _compiler()
     if shutil.which(cc) is None:
         raise BuildError(f"no C compiler: `{cc}` is not on PATH (set CC or install gcc)")
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-I", str(src),
-           str(src / "model.c"), str(src / "fmi2_cosim.c"), "-o", str(binary), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    # relative source names, run inside the sources folder: no temporary path ends up in the binary
+    cmd = [cc, *CFLAGS, "-I", ".", "model.c", "fmi2_cosim.c", "-o", str(binary), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=src)
     if proc.returncode != 0:
         raise BuildError(f"compiling the FMU failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
 
 
 def _zip(folder, out):
+    # fixed member order, timestamps and permissions: the same inputs give the same bytes
     tmp = out.with_name(out.name + ".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         for path in sorted(p for p in folder.rglob("*") if p.is_file()):
@@ -384,15 +465,9 @@ def build_fmu(source_dir=None, out=None, model_name=MODEL_NAME):
         raise
     except Exception as exc:
         raise BuildError(f"could not translate {model_name} from {source_dir}: {exc}") from exc
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"tea_cosim:{model_name}:{digest}:{_layer_hash()}")) + "}"
-    stamp = {
-        "model": model_name,
-        "modelica_sha256": digest,
-        "layer_sha256": _layer_hash(),
-        "guid": guid,
-        "casadi": ca.__version__,
-        "built": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-    }
+    inputs = build_inputs()
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL,
+                                f"tea_cosim:{model_name}:{digest}:{_inputs_digest(inputs)}")) + "}"
     with tempfile.TemporaryDirectory(prefix="tea_fmu_") as tmp:
         root = Path(tmp) / "fmu"
         src = root / "sources"
@@ -400,7 +475,7 @@ def build_fmu(source_dir=None, out=None, model_name=MODEL_NAME):
         work, iwork = _generate_c(model, src)
         (src / "model_info.h").write_text(_model_info_h(model, guid, work, iwork))
         shutil.copy(_C_LAYER, src / "fmi2_cosim.c")
-        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+        for h in _FMI_HEADERS:
             shutil.copy(_fmi_headers() / h, src / h)
         (root / "modelDescription.xml").write_text(
             _model_description(model, guid, digest, ["model.c", "fmi2_cosim.c"]), encoding="utf-8"
@@ -408,8 +483,19 @@ def build_fmu(source_dir=None, out=None, model_name=MODEL_NAME):
         bindir = root / "binaries" / "linux64"
         bindir.mkdir(parents=True)
         _compile(src, bindir / f"{MODEL_IDENTIFIER}.so")
+        # the stamp names every other member with its hash, the binary included (no build time: the same
+        # inputs give the same bytes)
+        members = {path.relative_to(root).as_posix(): _sha256_bytes(path.read_bytes())
+                   for path in sorted(root.rglob("*")) if path.is_file()}
+        stamp = {
+            "model": model_name,
+            "modelica_sha256": digest,
+            "build": inputs,
+            "guid": guid,
+            "members_sha256": members,
+        }
         (root / "resources").mkdir()
-        (root / "resources" / "build.json").write_text(json.dumps(stamp, indent=2) + "\n")
+        (root / _STAMP_MEMBER).write_text(json.dumps(stamp, indent=2) + "\n")
         out.parent.mkdir(parents=True, exist_ok=True)
         _zip(root, out)
     stamp_path = out.with_name(out.name + ".json")
@@ -419,8 +505,14 @@ def build_fmu(source_dir=None, out=None, model_name=MODEL_NAME):
     return out
 
 
-def check_fmu(fmu=None, source_dir=None, validate=True):
-    """Raise :class:`~tea_cosim.errors.FMUError` unless the FMU exists, is valid and matches its sources.
+def check_fmu(fmu=None, source_dir=None, validate=True, toolchain=True):
+    """Raise :class:`~tea_cosim.errors.FMUError` unless the FMU exists, is intact, valid and current.
+
+    What is checked: the archive reads; every member matches the SHA-256 its stamp (``resources/build.json``)
+    records, the compiled ``.so`` included, and no member is missing or added; the Modelica sources hash as
+    when it was built; so do the build's own inputs (see :func:`build_inputs`: the C layer, the syntax of the
+    build's Python code, fmpy's FMI headers, the compiler flags) and, with ``toolchain``, the versions of
+    CasADi, pymoca and the C compiler. Not covered: the C library the binary links at run time.
 
     Parameters
     ----------
@@ -430,6 +522,9 @@ def check_fmu(fmu=None, source_dir=None, validate=True):
         Its Modelica sources; :func:`default_source_dir` by default.
     validate : bool
         Also run ``fmpy.validate_fmu`` (a few tens of milliseconds).
+    toolchain : bool
+        Also compare the CasADi, pymoca and C compiler versions (a machine without a C compiler skips the
+        compiler's). Leave it off to run an intact FMU built elsewhere.
 
     Returns
     -------
@@ -443,7 +538,8 @@ def check_fmu(fmu=None, source_dir=None, validate=True):
         with zipfile.ZipFile(fmu) as zf:
             names = set(zf.namelist())
             bad = zf.testzip()
-            stamp = json.loads(zf.read("resources/build.json")) if "resources/build.json" in names else None
+            stamp = json.loads(zf.read(_STAMP_MEMBER)) if _STAMP_MEMBER in names else None
+            hashes = {n: _sha256_bytes(zf.read(n)) for n in names if not n.endswith("/")} if bad is None else {}
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
         raise FMUError(f"FMU invalid: {fmu} is not a readable FMU archive ({exc})") from exc
     if bad is not None:
@@ -452,7 +548,20 @@ def check_fmu(fmu=None, source_dir=None, validate=True):
         if needed not in names:
             raise FMUError(f"FMU invalid: {fmu} lacks {needed}")
     if stamp is None:
-        raise FMUError(f"FMU invalid: {fmu} has no build stamp (resources/build.json)")
+        raise FMUError(f"FMU invalid: {fmu} has no build stamp ({_STAMP_MEMBER})")
+    recorded = stamp.get("members_sha256")
+    if not isinstance(recorded, dict) or not isinstance(stamp.get("build"), dict):
+        raise FMUError(f"FMU stale: {fmu} has a build stamp of an older format, without member hashes "
+                       "(run `tea-cosim fmu build`)")
+    hashes.pop(_STAMP_MEMBER, None)
+    for name in sorted(set(recorded) | set(hashes)):
+        if name not in hashes:
+            raise FMUError(f"FMU invalid: {fmu} lacks {name}, which its build stamp lists")
+        if name not in recorded:
+            raise FMUError(f"FMU invalid: {fmu} holds {name}, which its build stamp does not list")
+        if hashes[name] != recorded[name]:
+            raise FMUError(f"FMU invalid: {fmu}: {name} has sha256 {hashes[name][:12]}, its build stamp "
+                           f"records {recorded[name][:12]} (modified after the build)")
     if validate:
         from fmpy.validation import validate_fmu
 
@@ -465,7 +574,12 @@ def check_fmu(fmu=None, source_dir=None, validate=True):
             f"FMU stale: {fmu} was built from Modelica sources {stamp.get('modelica_sha256', '?')[:12]}, "
             f"the sources are now {current[:12]} (run `tea-cosim fmu build`)"
         )
-    if stamp.get("layer_sha256") != _layer_hash():
-        raise FMUError(f"FMU stale: {fmu} was built by another version of the build or its C layer "
+    now = build_inputs()
+    keys = [k for k in now if toolchain or k not in _TOOLCHAIN]
+    if now["cc"] is None:
+        keys = [k for k in keys if k != "cc"]
+    changed = [f"{k} {stamp['build'].get(k)!s:.20} -> {now[k]!s:.20}" for k in keys if stamp["build"].get(k) != now[k]]
+    if changed:
+        raise FMUError(f"FMU stale: {fmu} was built by other build inputs ({'; '.join(changed)}) "
                        "(run `tea-cosim fmu build`)")
     return stamp

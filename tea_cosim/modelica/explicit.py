@@ -6,8 +6,18 @@ that is affine in a single unknown, solved by ``w = -r(w=0) / (dr/dw)``. A block
 loop) is solved symbolically when it is affine in its unknowns; a nonlinear loop is an error, since the FMU
 has no Newton solver.
 
-The result are three CasADi functions of the states ``x``, inputs ``u`` and free parameters ``p``:
-``rhs(x, u, p) -> der(x)``, ``algebraics(x, u, p) -> alg`` and ``checks(p) -> asserts``.
+The result are CasADi functions of the states ``x``, inputs ``u`` and free parameters ``p``:
+``rhs(x, u, p) -> der(x)``, ``algebraics(x, u, p) -> alg`` and ``checks(p) -> asserts``, and for Model
+Exchange their event-aware forms (see :func:`freeze_relations`).
+
+Why event indicators rather than continuous flags: the flags (``detached = damage >= 1`` ...) are Booleans,
+which FMI 2.0 only allows as discrete variables, and the same thresholds switch the right-hand side itself
+(the leaf's load path ends when the petiole breaks, the blade tears or the leaf slides out). An integrator that
+steps over such a switch blindly loses accuracy at the one instant the study cares about. So, as a Modelica
+compiler does, every relation of states or inputs becomes a zero-crossing function: during continuous
+integration the relation keeps the value it had at the last event, the importer's root finder locates the
+crossing, and the new value is taken in event mode. The Co-Simulation slave evaluates the relations as they
+are (its fixed-step RK4 has no root finding), which is exactly what ``rhs`` does.
 """
 
 from dataclasses import dataclass
@@ -16,7 +26,7 @@ import casadi as ca
 
 from .flatten import ASSERT_PREFIX
 
-__all__ = ["ExplicitModel", "make_explicit", "ModelStructureError"]
+__all__ = ["ExplicitModel", "make_explicit", "ModelStructureError", "freeze_relations"]
 
 
 class ModelStructureError(ValueError):
@@ -45,6 +55,15 @@ class ExplicitModel:
         ``p -> ok[n_asserts]``, 1 where the assert holds.
     asserts : list of (str, str)
         Names and messages of the lifted asserts.
+    rhs_frozen : casadi.Function
+        ``(x, u, p, m[n_z]) -> xdot``: ``rhs`` with every relation of states or inputs replaced by its value
+        ``m`` held since the last event (Model Exchange).
+    algebraics_frozen : casadi.Function
+        ``(x, u, p, m) -> alg``, the same for the algebraics (so the Boolean flags change only at events).
+    events : casadi.Function
+        ``(x, u, p, m) -> (z[n_z], m_now[n_z])``: the zero-crossing functions (relation ``k`` is true where
+        ``z[k] < 0``, up to the sign of its orientation) and the relations' current values, both given the
+        held values ``m`` of the relations they contain (an event iterates to a fixed point).
     """
 
     name: str
@@ -58,6 +77,84 @@ class ExplicitModel:
     calculated_fn: ca.Function
     checks: ca.Function
     asserts: list
+    rhs_frozen: ca.Function = None
+    algebraics_frozen: ca.Function = None
+    events: ca.Function = None
+
+    @property
+    def n_events(self):
+        """Number of event indicators (relations of states or inputs)."""
+        return 0 if self.events is None else self.events.size1_out(0)
+
+
+_RELATIONS = (ca.OP_LT, ca.OP_LE)
+
+
+def freeze_relations(inputs, outputs, dynamic):
+    """Replace every relation ``a < b`` or ``a <= b`` that depends on ``dynamic`` by a held value.
+
+    The expressions are rebuilt operation by operation from the instructions of an SX function, so that a
+    relation can be swapped for a symbol wherever CasADi's simplification put it. Relations between the same
+    two operands share one held value (``b < a`` is its negation) and one zero-crossing function ``a - b``.
+
+    Parameters
+    ----------
+    inputs : list of casadi.SX
+        Column vectors the outputs are functions of (for instance ``[x, u, p]``).
+    outputs : list of casadi.SX
+        Column vectors to rebuild.
+    dynamic : casadi.SX
+        The symbols whose relations are held (states and inputs); relations of parameters alone stay.
+
+    Returns
+    -------
+    frozen : list of casadi.SX
+        ``outputs`` in terms of ``inputs`` and ``held``, dense.
+    held : casadi.SX
+        Symbols ``m[n_z]`` of the held relation values (1 true, 0 false).
+    indicators : casadi.SX
+        Zero-crossing functions ``z[n_z]``, one per held value.
+    live : casadi.SX
+        The relations' current values ``m[n_z]``; like ``indicators``, in terms of ``inputs`` and of the held
+        values of the relations nested in their operands.
+    """
+    outputs = [ca.densify(o) for o in outputs]
+    fn = ca.Function("freeze", inputs, outputs)
+    work = [None] * fn.sz_w()
+    rebuilt = [[ca.SX(0)] * o.numel() for o in outputs]
+    pairs, held, live = [], [], []
+    for k in range(fn.n_instructions()):
+        op, arg, res = fn.instruction_id(k), fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[res[0]] = inputs[arg[0]][arg[1]]
+        elif op == ca.OP_OUTPUT:
+            rebuilt[res[0]][res[1]] = work[arg[0]]
+        elif op == ca.OP_CONST:
+            work[res[0]] = ca.SX(fn.instruction_constant(k))
+        elif op in _RELATIONS and ca.depends_on(work[arg[0]] - work[arg[1]], dynamic):
+            a, b = work[arg[0]], work[arg[1]]
+            value = None
+            for j, (aj, bj) in enumerate(pairs):
+                if ca.is_equal(a, aj, 100) and ca.is_equal(b, bj, 100):
+                    value = held[j]
+                elif ca.is_equal(a, bj, 100) and ca.is_equal(b, aj, 100):
+                    value = 1 - held[j]
+            if value is None:
+                pairs.append((a, b))
+                held.append(ca.SX.sym(f"m{len(held)}"))
+                live.append(ca.SX.binary(op, a, b))
+                value = held[-1]
+            work[res[0]] = value
+        elif len(arg) == 1:
+            work[res[0]] = ca.SX.unary(op, work[arg[0]])
+        elif len(arg) == 2:
+            work[res[0]] = ca.SX.binary(op, work[arg[0]], work[arg[1]])
+        else:  # pragma: no cover - SX has no other operation shapes
+            raise ModelStructureError(f"cannot rebuild CasADi operation {op} with {len(arg)} operands")
+    frozen = [ca.vertcat(*r) for r in rebuilt]
+    m = ca.vertcat(*held) if held else ca.SX.zeros(0)
+    z = ca.vertcat(*[a - b for a, b in pairs]) if pairs else ca.SX.zeros(0)
+    return frozen, m, z, (ca.vertcat(*live) if live else ca.SX.zeros(0))
 
 
 def _to_sx(flat):
@@ -187,6 +284,10 @@ def make_explicit(flat):
     algebraics_fn = ca.Function("algebraics", [x, u, p], [alg_visible], ["x", "u", "p"], ["alg"], opts)
     calculated_fn = ca.Function("calculated", [p], [calc], ["p"], ["calc"], opts)
     checks = ca.Function("checks", [p], [checks_expr], ["p"], ["ok"], opts)
+    (xdot_f, alg_f), m, z, live = freeze_relations([x, u, p], [xdot, alg_visible], ca.vertcat(x, u))
+    rhs_frozen = ca.Function("rhs_frozen", [x, u, p, m], [xdot_f], ["x", "u", "p", "m"], ["xdot"], opts)
+    algebraics_frozen = ca.Function("algebraics_frozen", [x, u, p, m], [alg_f], ["x", "u", "p", "m"], ["alg"], opts)
+    events = ca.Function("events", [x, u, p, m], [z, live], ["x", "u", "p", "m"], ["z", "m_now"], opts)
     return ExplicitModel(
         name=flat.name,
         states=list(flat.states),
@@ -199,4 +300,7 @@ def make_explicit(flat):
         calculated_fn=calculated_fn,
         checks=checks,
         asserts=list(flat.asserts),
+        rhs_frozen=rhs_frozen,
+        algebraics_frozen=algebraics_frozen,
+        events=events,
     )
