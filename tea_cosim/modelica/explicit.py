@@ -61,9 +61,10 @@ class ExplicitModel:
     algebraics_frozen : casadi.Function
         ``(x, u, p, m) -> alg``, the same for the algebraics (so the Boolean flags change only at events).
     events : casadi.Function
-        ``(x, u, p, m) -> (z[n_z], m_now[n_z])``: the zero-crossing functions (relation ``k`` is true where
-        ``z[k] < 0``, up to the sign of its orientation) and the relations' current values, both given the
-        held values ``m`` of the relations they contain (an event iterates to a fixed point).
+        ``(x, u, p, m) -> (z[n_z], m_now[n_z], scale[n_z])``: the zero-crossing functions (relation ``k``,
+        as first met, is true where ``z[k] < 0``), the relations' current values, and the magnitudes
+        ``|a| + |b|`` of their operands (for the hysteresis of the event indicators), all given the held
+        values ``m`` of the relations they contain (an event iterates to a fixed point).
     """
 
     name: str
@@ -117,6 +118,8 @@ def freeze_relations(inputs, outputs, dynamic):
     live : casadi.SX
         The relations' current values ``m[n_z]``; like ``indicators``, in terms of ``inputs`` and of the held
         values of the relations nested in their operands.
+    scale : casadi.SX
+        ``|a| + |b|`` for each relation, shape (n_z,).
     """
     outputs = [ca.densify(o) for o in outputs]
     fn = ca.Function("freeze", inputs, outputs)
@@ -154,7 +157,8 @@ def freeze_relations(inputs, outputs, dynamic):
     frozen = [ca.vertcat(*r) for r in rebuilt]
     m = ca.vertcat(*held) if held else ca.SX.zeros(0)
     z = ca.vertcat(*[a - b for a, b in pairs]) if pairs else ca.SX.zeros(0)
-    return frozen, m, z, (ca.vertcat(*live) if live else ca.SX.zeros(0))
+    scale = ca.vertcat(*[ca.fabs(a) + ca.fabs(b) for a, b in pairs]) if pairs else ca.SX.zeros(0)
+    return frozen, m, z, (ca.vertcat(*live) if live else ca.SX.zeros(0)), scale
 
 
 def _to_sx(flat):
@@ -284,10 +288,11 @@ def make_explicit(flat):
     algebraics_fn = ca.Function("algebraics", [x, u, p], [alg_visible], ["x", "u", "p"], ["alg"], opts)
     calculated_fn = ca.Function("calculated", [p], [calc], ["p"], ["calc"], opts)
     checks = ca.Function("checks", [p], [checks_expr], ["p"], ["ok"], opts)
-    (xdot_f, alg_f), m, z, live = freeze_relations([x, u, p], [xdot, alg_visible], ca.vertcat(x, u))
+    (xdot_f, alg_f), m, z, live, scale = freeze_relations([x, u, p], [xdot, alg_visible], ca.vertcat(x, u))
     rhs_frozen = ca.Function("rhs_frozen", [x, u, p, m], [xdot_f], ["x", "u", "p", "m"], ["xdot"], opts)
     algebraics_frozen = ca.Function("algebraics_frozen", [x, u, p, m], [alg_f], ["x", "u", "p", "m"], ["alg"], opts)
-    events = ca.Function("events", [x, u, p, m], [z, live], ["x", "u", "p", "m"], ["z", "m_now"], opts)
+    events = ca.Function("events", [x, u, p, m], [z, live, scale], ["x", "u", "p", "m"], ["z", "m_now", "scale"],
+                         opts)
     return ExplicitModel(
         name=flat.name,
         states=list(flat.states),

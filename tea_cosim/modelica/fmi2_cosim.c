@@ -34,6 +34,8 @@ int tea_algebraics_frozen(const double **arg, double **res, casadi_int_t *iw, do
 int tea_events(const double **arg, double **res, casadi_int_t *iw, double *w, int mem);
 
 #define N_Z_ALLOC (N_EVENTS > 0 ? N_EVENTS : 1)
+/* relative width of the event indicators' hysteresis band (see fmi2GetEventIndicators) */
+#define HYSTERESIS 1e-9
 
 /* states of the FMI 2.0 state machine, as bits so that each function's allowed states are one mask */
 enum {
@@ -65,7 +67,7 @@ typedef struct {
     double alg[N_ALG];
     int alg_valid;
     double mode[N_Z_ALLOC]; /* Model Exchange: the relations' values held since the last event */
-    double z[N_Z_ALLOC], mode_now[N_Z_ALLOC];
+    double z[N_Z_ALLOC], mode_now[N_Z_ALLOC], zscale[N_Z_ALLOC];
     double step; /* internal step size */
     int state;   /* one of the S_* bits */
     int model_exchange;
@@ -154,7 +156,7 @@ static void eval_rhs_frozen(Instance *m, double *xdot) {
 
 static void eval_events(Instance *m) {
     const double *arg[4] = {m->x, m->u, m->p, m->mode};
-    double *res[2] = {m->z, m->mode_now};
+    double *res[3] = {m->z, m->mode_now, m->zscale};
     tea_events(arg, res, m->iwork, m->work, 0);
 }
 
@@ -166,7 +168,12 @@ static int update_mode(Instance *m) {
         eval_events(m);
         again = 0;
         for (j = 0; j < N_EVENTS; j++) {
-            if (m->mode_now[j] != m->mode[j]) { m->mode[j] = m->mode_now[j]; again = changed = 1; }
+            if (m->mode_now[j] != m->mode[j]) {
+                logf_(m, fmi2OK, "events", "t = %.9g: relation %d becomes %g (indicator %g)", m->time, j,
+                      m->mode_now[j], m->z[j]);
+                m->mode[j] = m->mode_now[j];
+                again = changed = 1;
+            }
         }
     }
     if (again) logf_(m, fmi2Warning, "warning", "the relations did not settle in %d event iterations at t = %g", it, m->time);
@@ -717,6 +724,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
     Instance *m = (Instance *)c;
+    size_t j;
     if (invalid(m, "fmi2GetEventIndicators", M_ME_GET, ME_ONLY)) return fmi2Error;
     if (ni != N_EVENTS) {
         logf_(m, fmi2Error, "error", "fmi2GetEventIndicators: the model has %d event indicators, asked for %zu", N_EVENTS, ni);
@@ -724,7 +732,13 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
     }
     if (ni == 0) return fmi2OK;
     eval_events(m);
-    memcpy(eventIndicators, m->z, ni * sizeof(double));
+    /* hysteresis: a relation held true (z < 0) is reported to cross at z = +eps, one held false at z = -eps,
+       so that at the root the importer locates the relation has already changed when fmi2NewDiscreteStates
+       evaluates it (a root located a rounding error short of z = 0 would otherwise be lost) */
+    for (j = 0; j < N_EVENTS; j++) {
+        double eps = HYSTERESIS * (1.0 + m->zscale[j]);
+        eventIndicators[j] = m->mode[j] > 0.5 ? m->z[j] - eps : m->z[j] + eps;
+    }
     return fmi2OK;
 }
 
