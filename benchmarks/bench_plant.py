@@ -1,8 +1,12 @@
 """Wall time of a 6 s plant-only trial stepped at 10 ms: our Plant class against fmpy.simulate_fmu.
 
 Both drive the committed FMU with the same sampled pull-and-rotate inputs (with input derivatives) at the
-same communication step; each is timed as the median of several repeats, after a warm-up. The last line
-printed is one JSON object with ``ours_s``, ``fmpy_s``, ``ratio`` (ours / fmpy) and ``real_time_factor``.
+same communication step. The two are timed in alternation, after a warm-up, so that both see the same load
+on a shared machine; each time is the median of the repeats, and the fastest repeat is reported too. On a
+busy machine the absolute times (and the real-time factor) move with the load; the ratio ours / fmpy moves
+much less, so compare ratios between runs. The last line printed is one JSON object with ``ours_s``,
+``fmpy_s``, ``ratio`` (ours / fmpy, medians), ``real_time_factor`` (6 s over ``ours_s``), ``ours_min_s`` and
+``real_time_factor_best`` (over the fastest repeat).
 """
 
 import json
@@ -15,7 +19,7 @@ from fmpy import simulate_fmu
 from tea_cosim.modelica import default_fmu_path
 from tea_cosim.plant import Plant
 
-DURATION, DT, REPEATS = 6.0, 0.01, 7
+DURATION, DT, REPEATS = 6.0, 0.01, 15
 
 
 def inputs():
@@ -44,11 +48,16 @@ def main():
     t, y, z, theta = inputs()
     with Plant() as plant:
         ours(plant, t, y, z, theta)
-        ours_s = statistics.median(ours(plant, t, y, z, theta) for _ in range(REPEATS))
-    theirs(t, y, z, theta)
-    fmpy_s = statistics.median(theirs(t, y, z, theta) for _ in range(REPEATS))
-    result = {"ours_s": ours_s, "fmpy_s": fmpy_s, "ratio": ours_s / fmpy_s, "real_time_factor": DURATION / ours_s}
-    print(f"6 s trial at {DT * 1e3:.0f} ms: ours {ours_s * 1e3:.2f} ms, fmpy.simulate_fmu {fmpy_s * 1e3:.2f} ms")
+        theirs(t, y, z, theta)
+        ours_runs, fmpy_runs = [], []
+        for _ in range(REPEATS):
+            ours_runs.append(ours(plant, t, y, z, theta))
+            fmpy_runs.append(theirs(t, y, z, theta))
+    ours_s, fmpy_s = statistics.median(ours_runs), statistics.median(fmpy_runs)
+    result = {"ours_s": ours_s, "fmpy_s": fmpy_s, "ratio": ours_s / fmpy_s, "real_time_factor": DURATION / ours_s,
+              "ours_min_s": min(ours_runs), "real_time_factor_best": DURATION / min(ours_runs)}
+    print(f"6 s trial at {DT * 1e3:.0f} ms: ours {ours_s * 1e3:.2f} ms (fastest {min(ours_runs) * 1e3:.2f} ms), "
+          f"fmpy.simulate_fmu {fmpy_s * 1e3:.2f} ms")
     print(json.dumps(result))
 
 
