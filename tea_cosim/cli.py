@@ -38,8 +38,9 @@ def _fmu_check(args):
     from .modelica import check_fmu
 
     stamp = check_fmu(fmu=args.fmu, source_dir=args.source)
-    print(f"ok: {args.fmu or 'fmus/LeafOnBranch.fmu'} matches its Modelica sources "
-          f"(sha256 {stamp['modelica_sha256'][:12]}, built {stamp['built']})")
+    binary = stamp["members_sha256"].get("binaries/linux64/LeafOnBranch.so", "?")
+    print(f"ok: {args.fmu or 'fmus/LeafOnBranch.fmu'} is intact and matches its Modelica sources and build "
+          f"(sources sha256 {stamp['modelica_sha256'][:12]}, binary sha256 {binary[:12]})")
 
 
 def _measure_k(args):

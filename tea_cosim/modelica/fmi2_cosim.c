@@ -408,8 +408,10 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                 logf_(m, fmi2Error, "error", "fmi2SetReal: input %s = %g is not finite", INPUT_NAMES[r - VR_INPUT0], value[i]);
             else if (r < VR_INPUT0)
                 logf_(m, fmi2Error, "error", "fmi2SetReal: parameter %s = %g is not finite", PARAM_NAMES[r - VR_PARAM0], value[i]);
+            else if (r < VR_ALG0)
+                logf_(m, fmi2Error, "error", "fmi2SetReal: state %s = %g is not finite", STATE_NAMES[r - VR_STATE0], value[i]);
             else
-                logf_(m, fmi2Error, "error", "fmi2SetReal: value %g for reference %u is not finite", value[i], r);
+                logf_(m, fmi2Error, "error", "fmi2SetReal: internalStepSize = %g is not finite", value[i]);
             return fmi2Error;
         }
         if (!before_init && r < VR_INPUT0) {
