@@ -330,6 +330,9 @@ def test_model_exchange_forces_agree_with_co_simulation(fmu, monkeypatch, name):
     me = fmpy.simulate_fmu(str(fmu), fmi_type="ModelExchange", stop_time=t_end, output_interval=ME_INTERVAL,
                            input=sig, start_values=sc["params"], relative_tolerance=1e-6, validate=False,
                            output=["Fy", "Fz", "Mx", "detached", "torn", "pulledOut"])
+    # the event itself, located by CVode's root finder, within 2 ms of the Co-Simulation step that shows it
+    flag = sc["flag"]
+    assert abs(me["time"][np.argmax(me[flag])] - t[np.argmax(cs[flag])]) <= 2e-3
     # the regular output points only (fmpy also records the events), after t = 0 (where the Co-Simulation
     # record precedes the first inputs)
     k = np.round(me["time"] / ME_INTERVAL)

@@ -273,23 +273,3 @@ def test_every_corner_of_the_parameter_bounds_is_stable(plant, corner):
 def test_internal_step_beyond_the_stable_default_is_refused():
     with pytest.raises(InputError, match=r"Parameter `internal_step`: must be a number within \[1e-06, 0.0005\] s .*got 0.05"):
         Plant(internal_step=0.05)
-
-
-def test_model_exchange_interface_agrees_with_co_simulation(plant):
-    # the same FMU integrated by fmpy's own CVode through Model Exchange, on the Oritsumi ramp
-    import fmpy
-    from fmpy import read_model_description
-
-    md = read_model_description(str(default_fmu_path()))
-    assert md.modelExchange is not None and md.coSimulation is not None
-    assert len(md.derivatives) == 7
-    sc = SCENARIOS["oritsumi"]
-    t = np.linspace(0, sc["t_end"], int(round(sc["t_end"] / 1e-3)) + 1)
-    sig = np.zeros(t.size, dtype=[("time", float), ("y", float), ("z", float), ("thetaX", float), ("dz", float)])
-    sig["time"], sig["y"], sig["z"] = t, sc["y_rate"] * t, sc["z_rate"] * t
-    sig["thetaX"], sig["dz"] = sc["theta_rate"] * t, sc["z_rate"]
-    me = fmpy.simulate_fmu(str(default_fmu_path()), fmi_type="ModelExchange", stop_time=sc["t_end"],
-                           output_interval=1e-3, input=sig, output=["detached", "Fz"], relative_tolerance=1e-6)
-    _, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"])
-    assert event == "detached" and me["detached"].any()
-    assert abs(me["time"][np.argmax(me["detached"])] - t_event) <= 2e-3
