@@ -199,7 +199,8 @@ def _inputs_digest(inputs):
 
 # ---------------------------------------------------------------------------------------------- layout
 def _layout(model):
-    """Value references: parameters, inputs, states, algebraics, then the internal step (all Real)."""
+    """Value references: parameters, inputs, states, algebraics, the internal step, the derivatives (all Real),
+    then the Booleans."""
     n_p, n_u, n_x, n_a = len(model.parameters), len(model.inputs), len(model.states), len(model.algebraics)
     vr = {"param0": 0, "input0": n_p, "state0": n_p + n_u, "alg0": n_p + n_u + n_x}
     vr["step"] = vr["alg0"] + n_a
@@ -320,7 +321,8 @@ def _model_description(model, guid, source_digest, source_files):
             variables.append((_scalar(a.name, vr["alg0"] + i, a.description, causality, "continuous",
                                       "calculated", _real(a, None, with_bounds=False)), a.is_output))
     # larger steps than the default leave the RK4 stability region at the corners of the parameter bounds
-    step_var = type("V", (), {"quantity": "Time", "unit": "s", "min": INTERNAL_STEP_MIN, "max": INTERNAL_STEP_DEFAULT})()
+    step_var = type("V", (), {"quantity": "Time", "unit": "s", "min": INTERNAL_STEP_MIN,
+                              "max": INTERNAL_STEP_DEFAULT})()
     variables.append((_scalar("internalStepSize", vr["step"],
                               "Fixed step of the FMU's internal Runge-Kutta integrator (not a Modelica variable)",
                               "parameter", "fixed", "exact", _real(step_var, INTERNAL_STEP_DEFAULT)), False))
