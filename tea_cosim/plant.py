@@ -261,14 +261,13 @@ def _getter(indices):
     return operator.itemgetter(*indices) if indices else (lambda values: ())
 
 
-def _cleanup(slave_ref, tmpdir):
-    slave = slave_ref()
-    if slave is not None:
-        try:
-            slave.freeInstance()
-            slave.freeLibrary()
-        except Exception:  # pragma: no cover - best effort at interpreter exit
-            pass
+def _cleanup(slave, tmpdir):
+    # the finalizer holds the slave itself (not the Plant, which must stay collectable): a weak reference
+    # would already be dead when this runs, and the instance and library would never be freed
+    try:
+        slave.freeInstance()  # fmpy's freeInstance also unloads the library
+    except Exception:  # pragma: no cover - best effort at interpreter exit
+        pass
     shutil.rmtree(tmpdir, ignore_errors=True)
 
 
@@ -281,8 +280,9 @@ class Plant:
         The FMU; the project's committed ``fmus/LeafOnBranch.fmu`` by default. Any FMI 2.0 Co-Simulation FMU
         whose variables match ``signals`` can be used.
     internal_step : float, optional
-        The FMU's internal RK4 step (s), set through its ``internalStepSize`` parameter; the FMU's default
-        (0.5 ms) when None.
+        The FMU's internal RK4 step (s), set through its ``internalStepSize`` parameter and refused outside
+        that parameter's declared bounds ([1e-6, 5e-4] s for the project FMU); the FMU's default (0.5 ms)
+        when None.
     check : bool, optional
         Check that the FMU is present, valid and built from the current Modelica sources; by default only
         for the project's own FMU.
@@ -316,7 +316,7 @@ class Plant:
         if check is None:
             check = self.fmu_path.resolve() == default_fmu_path().resolve()
         if check:
-            check_fmu(self.fmu_path, validate=False)
+            check_fmu(self.fmu_path, validate=False, toolchain=False)
         try:
             md = read_model_description(str(self.fmu_path))
         except Exception as exc:
@@ -355,11 +355,12 @@ class Plant:
         except Exception as exc:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
             raise FMUError(f"cannot load the binary of {self.fmu_path}: {exc}") from exc
-        self._messages = []
+        self._messages = messages = []
 
+        # the logger must not refer to the Plant: the slave keeps it, and the finalizer keeps the slave
         def logger(env, name, status, category, message):
-            self._messages.append(message.decode("utf-8", "replace") if message else "")
-            del self._messages[:-20]
+            messages.append(message.decode("utf-8", "replace") if message else "")
+            del messages[:-20]
 
         self._logger = fmi2CallbackLoggerTYPE(logger)  # kept alive with the instance
         self._callbacks = fmi2CallbackFunctions()
@@ -371,7 +372,7 @@ class Plant:
         except Exception as exc:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
             raise FMICallError("fmi2Instantiate", 3, message="; ".join(self._messages) or str(exc)) from exc
-        self._finalizer = weakref.finalize(self, _cleanup, weakref.ref(self._slave), self._tmpdir)
+        self._finalizer = weakref.finalize(self, _cleanup, self._slave, self._tmpdir)
         self._fn = self._slave._functions
         self._component = self._slave.component
         vr = lambda names: (ctypes.c_uint * len(names))(*[self._vars[n].valueReference for n in names])  # noqa: E731
@@ -410,15 +411,19 @@ class Plant:
         self._do_step_fn = self._fn["fmi2DoStep"]
         self._get_real_fn = self._fn["fmi2GetReal"]
         self._get_bool_fn = self._fn["fmi2GetBoolean"]
+        self._fast = None  # see _fast_functions
         if internal_step is not None:
             var = self._vars.get("internalStepSize")
             if var is None:
                 self.close()
                 raise InputError(f"Parameter `internal_step`: {self.fmu_path.name} has no internalStepSize parameter")
+            lo = float(var.min) if var.min is not None else 0.0
             hi = float(var.max) if var.max is not None else np.inf
-            if not (isinstance(internal_step, (int, float)) and 0 < internal_step <= hi):
+            ok = isinstance(internal_step, (int, float)) and not isinstance(internal_step, bool)
+            if not (ok and np.isfinite(internal_step) and lo <= internal_step <= hi and internal_step > 0):
                 self.close()
-                raise InputError(f"Parameter `internal_step`: must be in (0, {hi:g}] s, got {internal_step!r}")
+                raise InputError(f"Parameter `internal_step`: must be a number within [{lo:g}, {hi:g}] s "
+                                 f"(the FMU's declared bounds), got {internal_step!r}")
         self._internal_step = internal_step
         self.time = 0.0
         self._initialized = False
@@ -479,8 +484,9 @@ class Plant:
                 unit = f" {var.unit}" if var.unit else ""
                 raise InputError(f"Parameter `{name}`: must be finite and within [{lo:g}, {hi:g}]{unit}, got {value!r}")
             values[name] = v
-        if self._initialized:
-            self._call("fmi2Reset")
+        # always from a fresh instance: the FMU's state machine allows setting parameters only before
+        # initialization, and a failed attempt may have left it in initialization mode or in error
+        self._call("fmi2Reset")
         self._reset_inputs()
         self._initialized = False
         self.time = 0.0
@@ -704,22 +710,75 @@ class Plant:
             raise InputError("Parameter `time`: expected at least 2 strictly increasing samples")
         self.reset(**parameters)
         dt = np.diff(t)
-        rates = [np.diff(a) / dt for a in arrays]
+        rates = np.column_stack([np.diff(a) / dt for a in arrays])  # (n - 1, 3): vy, vz, wx
+        # every step's inputs as one row: the pose, then the rates the FMU takes as inputs
+        u = np.ascontiguousarray(np.column_stack([a[:-1] for a in arrays] + [rates[:, k] for k in self._rate_slots]))
         out = np.empty((t.size, self._n_outputs))
-        flags = np.zeros((t.size, self._n_flags), dtype=bool)
+        flags = np.zeros((t.size, self._n_flags), dtype=np.intc)
         out[0] = self.read_outputs()
-        flags[0] = self.read_flags()
-        y_, z_, th_ = (a.tolist() for a in arrays)
-        vy, vz, wx = (r.tolist() for r in rates)
-        dts = dt.tolist()
-        for i in range(t.size - 1):
-            self.step(dts[i], y_[i], z_[i], th_[i], vy[i], vz[i], wx[i])
-            out[i + 1] = self.read_outputs()
-            flags[i + 1] = self.read_flags_array()
+        flags[0] = self.read_flags_array()
+        self._run_steps(dt, u, np.ascontiguousarray(rates), out, flags)
+        flags = flags.astype(bool)
         result = {"time": t}
         result.update({n: out[:, k] for k, n in enumerate(self.signals.outputs)})
         result.update({n: flags[:, k] for k, n in enumerate(self.signals.flags)})
         return result
+
+    def _run_steps(self, dt, u, rates, out, flags):
+        """Step through rows of inputs, writing each step's outputs into rows 1.. of ``out`` and ``flags``.
+
+        The hot loop of :meth:`run`: the FMI functions are called through pointer-typed prototypes with row
+        addresses, so a step costs five foreign calls and no Python object beyond the floats. ``dt`` has
+        shape (n - 1,), ``u`` (n - 1, n_inputs), ``rates`` (n - 1, 3); ``out`` (n, n_outputs) float64 and
+        ``flags`` (n, n_flags) intc, all C-contiguous.
+        """
+        fn = self._fast_functions()
+        set_real, set_der, do_step, get_real, get_bool = fn
+        c = self._component
+        vr_in, n_in, vr_der, order = self._vr_inputs, self._n_inputs, self._vr_derivs, self._order
+        vr_out, n_out, vr_flags, n_flags = self._vr_outputs, self._n_outputs, self._vr_flags, self._n_flags
+        u_addr, u_stride = u.ctypes.data, u.strides[0]
+        r_addr, r_stride = rates.ctypes.data, rates.strides[0]
+        o_addr, o_stride = out.ctypes.data + out.strides[0], out.strides[0]
+        f_addr, f_stride = flags.ctypes.data + flags.strides[0], flags.strides[0]
+        interpolates = self._interpolates
+        # communication points accumulated as Plant.step does (numpy's cumsum adds in order)
+        points = np.concatenate(([self.time], self.time + np.cumsum(dt))).tolist()
+        for i, h in enumerate(dt.tolist()):
+            status = set_real(c, vr_in, n_in, u_addr + i * u_stride)
+            if status > _STATUS_OK_MAX:
+                self.time = points[i]
+                self._raise("fmi2SetReal", status)
+            if interpolates:
+                status = set_der(c, vr_der, 3, order, r_addr + i * r_stride)
+                if status > _STATUS_OK_MAX:
+                    self.time = points[i]
+                    self._raise("fmi2SetRealInputDerivatives", status)
+            status = do_step(c, points[i], h, 1)
+            if status > _STATUS_OK_MAX:
+                self.time = points[i]
+                self._raise("fmi2DoStep", status)
+            status = get_real(c, vr_out, n_out, o_addr + i * o_stride)
+            if status > _STATUS_OK_MAX:
+                self.time = points[i + 1]
+                self._raise("fmi2GetReal", status)
+            status = get_bool(c, vr_flags, n_flags, f_addr + i * f_stride)
+            if status > _STATUS_OK_MAX:
+                self.time = points[i + 1]
+                self._raise("fmi2GetBoolean", status)
+        self.time = points[-1]
+
+    def _fast_functions(self):
+        """The five stepping functions of the loaded library with address (void *) arguments."""
+        if self._fast is None:
+            vp, ct = ctypes.c_void_p, ctypes
+            real_io = ct.CFUNCTYPE(ct.c_int, vp, vp, ct.c_size_t, vp)
+            der = ct.CFUNCTYPE(ct.c_int, vp, vp, ct.c_size_t, vp, vp)
+            step = ct.CFUNCTYPE(ct.c_int, vp, ct.c_double, ct.c_double, ct.c_int)
+            dll = self._slave.dll
+            self._fast = (real_io(("fmi2SetReal", dll)), der(("fmi2SetRealInputDerivatives", dll)),
+                          step(("fmi2DoStep", dll)), real_io(("fmi2GetReal", dll)), real_io(("fmi2GetBoolean", dll)))
+        return self._fast
 
     def model_description_unit(self, name):
         """Unit of an FMU variable as its model description declares it (``"1"`` when it has none).
