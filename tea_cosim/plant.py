@@ -411,7 +411,6 @@ class Plant:
         self._do_step_fn = self._fn["fmi2DoStep"]
         self._get_real_fn = self._fn["fmi2GetReal"]
         self._get_bool_fn = self._fn["fmi2GetBoolean"]
-        self._fast = None  # see _fast_functions
         if internal_step is not None:
             var = self._vars.get("internalStepSize")
             if var is None:
@@ -710,75 +709,22 @@ class Plant:
             raise InputError("Parameter `time`: expected at least 2 strictly increasing samples")
         self.reset(**parameters)
         dt = np.diff(t)
-        rates = np.column_stack([np.diff(a) / dt for a in arrays])  # (n - 1, 3): vy, vz, wx
-        # every step's inputs as one row: the pose, then the rates the FMU takes as inputs
-        u = np.ascontiguousarray(np.column_stack([a[:-1] for a in arrays] + [rates[:, k] for k in self._rate_slots]))
+        rates = [np.diff(a) / dt for a in arrays]
         out = np.empty((t.size, self._n_outputs))
-        flags = np.zeros((t.size, self._n_flags), dtype=np.intc)
+        flags = np.zeros((t.size, self._n_flags), dtype=bool)
         out[0] = self.read_outputs()
-        flags[0] = self.read_flags_array()
-        self._run_steps(dt, u, np.ascontiguousarray(rates), out, flags)
-        flags = flags.astype(bool)
+        flags[0] = self.read_flags()
+        y_, z_, th_ = (a.tolist() for a in arrays)
+        vy, vz, wx = (r.tolist() for r in rates)
+        dts = dt.tolist()
+        for i in range(t.size - 1):
+            self.step(dts[i], y_[i], z_[i], th_[i], vy[i], vz[i], wx[i])
+            out[i + 1] = self.read_outputs()
+            flags[i + 1] = self.read_flags_array()
         result = {"time": t}
         result.update({n: out[:, k] for k, n in enumerate(self.signals.outputs)})
         result.update({n: flags[:, k] for k, n in enumerate(self.signals.flags)})
         return result
-
-    def _run_steps(self, dt, u, rates, out, flags):
-        """Step through rows of inputs, writing each step's outputs into rows 1.. of ``out`` and ``flags``.
-
-        The hot loop of :meth:`run`: the FMI functions are called through pointer-typed prototypes with row
-        addresses, so a step costs five foreign calls and no Python object beyond the floats. ``dt`` has
-        shape (n - 1,), ``u`` (n - 1, n_inputs), ``rates`` (n - 1, 3); ``out`` (n, n_outputs) float64 and
-        ``flags`` (n, n_flags) intc, all C-contiguous.
-        """
-        fn = self._fast_functions()
-        set_real, set_der, do_step, get_real, get_bool = fn
-        c = self._component
-        vr_in, n_in, vr_der, order = self._vr_inputs, self._n_inputs, self._vr_derivs, self._order
-        vr_out, n_out, vr_flags, n_flags = self._vr_outputs, self._n_outputs, self._vr_flags, self._n_flags
-        u_addr, u_stride = u.ctypes.data, u.strides[0]
-        r_addr, r_stride = rates.ctypes.data, rates.strides[0]
-        o_addr, o_stride = out.ctypes.data + out.strides[0], out.strides[0]
-        f_addr, f_stride = flags.ctypes.data + flags.strides[0], flags.strides[0]
-        interpolates = self._interpolates
-        # communication points accumulated as Plant.step does (numpy's cumsum adds in order)
-        points = np.concatenate(([self.time], self.time + np.cumsum(dt))).tolist()
-        for i, h in enumerate(dt.tolist()):
-            status = set_real(c, vr_in, n_in, u_addr + i * u_stride)
-            if status > _STATUS_OK_MAX:
-                self.time = points[i]
-                self._raise("fmi2SetReal", status)
-            if interpolates:
-                status = set_der(c, vr_der, 3, order, r_addr + i * r_stride)
-                if status > _STATUS_OK_MAX:
-                    self.time = points[i]
-                    self._raise("fmi2SetRealInputDerivatives", status)
-            status = do_step(c, points[i], h, 1)
-            if status > _STATUS_OK_MAX:
-                self.time = points[i]
-                self._raise("fmi2DoStep", status)
-            status = get_real(c, vr_out, n_out, o_addr + i * o_stride)
-            if status > _STATUS_OK_MAX:
-                self.time = points[i + 1]
-                self._raise("fmi2GetReal", status)
-            status = get_bool(c, vr_flags, n_flags, f_addr + i * f_stride)
-            if status > _STATUS_OK_MAX:
-                self.time = points[i + 1]
-                self._raise("fmi2GetBoolean", status)
-        self.time = points[-1]
-
-    def _fast_functions(self):
-        """The five stepping functions of the loaded library with address (void *) arguments."""
-        if self._fast is None:
-            vp, ct = ctypes.c_void_p, ctypes
-            real_io = ct.CFUNCTYPE(ct.c_int, vp, vp, ct.c_size_t, vp)
-            der = ct.CFUNCTYPE(ct.c_int, vp, vp, ct.c_size_t, vp, vp)
-            step = ct.CFUNCTYPE(ct.c_int, vp, ct.c_double, ct.c_double, ct.c_int)
-            dll = self._slave.dll
-            self._fast = (real_io(("fmi2SetReal", dll)), der(("fmi2SetRealInputDerivatives", dll)),
-                          step(("fmi2DoStep", dll)), real_io(("fmi2GetReal", dll)), real_io(("fmi2GetBoolean", dll)))
-        return self._fast
 
     def model_description_unit(self, name):
         """Unit of an FMU variable as its model description declares it (``"1"`` when it has none).

@@ -307,7 +307,10 @@ ME_INTERVAL = 0.01
 ME_FORCE_TOL = 2e-3
 
 SCENARIOS = {
-    "oritsumi": dict(y_rate=-0.01, z_rate=0.008, theta_rate=0.8, params={}, flag="detached"),
+    # a turn with a little pull on a strong blade: with the large-angle petiole a pull on a turned petiole
+    # loads the fingers sideways, so the default blade would tear first
+    "oritsumi": dict(y_rate=-0.008, z_rate=0.002, theta_rate=1.0, params=dict(bladeTearStrength=2.0),
+                     flag="detached"),
     "diagonal": dict(y_rate=0.012, z_rate=0.006, theta_rate=0.0, params={}, flag="torn"),
     "vertical": dict(y_rate=0.0, z_rate=0.02, theta_rate=0.0, flag="pulledOut",
                      params=dict(branchStiffness=900.0, petioleTensileStrength=12.0, bladeTearEnergy=1.0)),
@@ -479,8 +482,8 @@ def test_run_reports_the_failing_step(fmu):
     t = np.linspace(0.0, 1.0, 11)
     with Plant(fmu) as p:
         p.reset()
+        p.step(0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         with pytest.raises(FMICallError, match="fmi2DoStep failed with status 3.*communication step 1e\\+09"):
-            p._run_steps(np.array([0.1, 1e9]), np.zeros((2, 4)), np.zeros((2, 3)), np.zeros((3, 11)),
-                         np.zeros((3, 3), dtype=np.intc))
-        assert p.time == pytest.approx(0.1)  # the error names the time of the failing step
+            p.step(1e9, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        assert p.time == pytest.approx(0.1)  # the clock stays at the failing step's start
         assert p.run(t, 0 * t, 0.001 * t, 0 * t)["Fz"].shape == (11,)
