@@ -13,7 +13,8 @@ Examples
     $ tea-cosim study --fast 1            # every notebook, executed into results/
 
 Exit codes: 0 success; 1 a tea_cosim error (bad input, missing or stale FMU, a failed run), with a one-line
-message on stderr; 2 a usage error (unknown option or missing argument).
+message on stderr; 2 a usage error (unknown option or missing argument); 130 interrupted (Ctrl-C), 143
+terminated (SIGTERM), after removing what the run had started to write.
 """
 
 import argparse
@@ -25,6 +26,7 @@ from .errors import TeaCosimError
 __all__ = ["main", "build_parser"]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # the shell's 128 + SIGINT, 128 + SIGTERM
 
 
 def _fmu_build(args):
@@ -70,19 +72,33 @@ def _model(args):
     return demos, learn(demos, random_state=args.seed, n_bootstrap=0), origin
 
 
+_EXTRAPOLATED_NOTE = " (k outside the taught range: extrapolated)"
+
+
 def _write_motion(motion, path):
     from .demos import write_csv
 
-    write_csv(motion.as_demonstration({"simulated_model": "yes"}), path)
+    # the flag travels with the file: a motion made outside the taught stiffnesses is a guess
+    write_csv(motion.as_demonstration({"simulated_model": "yes",
+                                       "extrapolated": "yes" if motion.extrapolated else "no"}), path)
+
+
+def _inside_demonstrations(path, demos_dir):
+    """True when ``path`` would be read back as a demonstration of ``demos_dir`` (a ``*.csv`` directly in it)."""
+    return (demos_dir is not None and Path(path).suffix.lower() == ".csv"
+            and Path(path).resolve().parent == Path(demos_dir).resolve())
 
 
 def _generate(args):
     from .motion import generate
 
+    if _inside_demonstrations(args.out, args.demos):
+        raise TeaCosimError(f"Parameter `--out`: {args.out} is in the demonstration folder {args.demos}; a motion "
+                            "written there would overwrite or join the demonstrations it was learned from")
     _, model, origin = _model(args)
     motion = generate(model, args.k, args.strategy)
     _write_motion(motion, args.out)
-    note = " (k outside the taught range: extrapolated)" if motion.extrapolated else ""
+    note = _EXTRAPOLATED_NOTE if motion.extrapolated else ""
     print(f"{args.strategy} motion for k = {args.k:g} N/m from {origin}: T = {motion.motion_time} steps "
           f"({motion.time[-1]:.1f} s at 10 Hz), final (y, z, thetaX) = "
           f"({motion.final_displacement[0]:.4f} m, {motion.final_displacement[1]:.4f} m, "
@@ -93,37 +109,53 @@ def _learn(args):
     from .motion import generate
 
     args.demos = args.directory
+    out_dir = Path(args.out_dir) if args.out_dir else None
+    if out_dir is not None and out_dir.resolve() == Path(args.directory).resolve():
+        raise TeaCosimError(f"Parameter `--out-dir`: {args.out_dir} is the demonstration folder; the motions "
+                            "written there would be learned from by the next `learn`: give another folder")
+    names = {}
+    for k in args.k or []:
+        name = f"motion_{args.strategy}_k{k:g}.csv"
+        if name in names:
+            raise TeaCosimError(f"Parameter `--k`: {names[name]!r} and {k!r} give the same file name {name}; "
+                                "give each stiffness once, differing in its first 6 significant digits")
+        names[name] = k
     demos, model, origin = _model(args)
     print(f"learned from {origin}: {len(demos.low)} low (mean k1 = {model.k1:.0f} N/m), "
           f"{len(demos.high)} high (mean k2 = {model.k2:.0f} N/m)")
     print(f"motion time law: {model.timing.formula}  (T1 = {model.T1:.1f}, T2 = {model.T2:.1f} steps)")
-    out_dir = Path(args.out_dir) if args.out_dir else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    for k in args.k or []:
+    for name, k in names.items():
         motion = generate(model, k, args.strategy)
         line = f"k = {k:g} N/m: T = {motion.motion_time} steps"
+        if motion.extrapolated:
+            line += _EXTRAPOLATED_NOTE
         if out_dir is not None:
-            path = out_dir / f"motion_{args.strategy}_k{k:g}.csv"
+            path = out_dir / name
             _write_motion(motion, path)
             line += f" -> {path}"
         print(line)
 
 
 def _experiment(args):
-    from .experiment import make_client, outcome_table, run_trials, write_results
+    from ._signals import child_tempdir
+    from .experiment import check_results_path, make_client, outcome_table, run_trials, write_results
 
+    if args.out:  # before any trial runs: a bad place must not cost the whole run
+        check_results_path(args.out)
     _, model, origin = _model(args)
-    client = None
-    if args.scheduler or args.workers > 0:
-        client = make_client(address=args.scheduler, n_workers=max(args.workers, 1))
-    try:
-        table = run_trials(model, args.trials, seed=args.seed, client=client, progress=args.progress)
-    finally:
-        if client is not None:
-            client.close()
+    # the local workers extract their FMUs into this folder, removed even when a worker is killed
+    with child_tempdir():
+        client = None
+        if args.scheduler or args.workers > 0:
+            client = make_client(address=args.scheduler, n_workers=max(args.workers, 1))
+        try:
+            table = run_trials(model, args.trials, seed=args.seed, client=client, progress=args.progress)
+        finally:
+            if client is not None:
+                client.close()
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         meta = dict(table.attrs.get("config", {}), demonstrations=origin)
         csv, sidecar = write_results(table, args.out, metadata=meta)
         print(f"trials -> {csv} (run recorded in {sidecar})")
@@ -257,14 +289,21 @@ def main(argv=None):
     -------
     int
         ``EXIT_OK`` (0) on success, ``EXIT_ERROR`` (1) when the command raised
-        a :class:`TeaCosimError` or an :class:`OSError`. Usage errors are
+        a :class:`TeaCosimError` or an :class:`OSError`, ``EXIT_INTERRUPTED`` (130)
+        after Ctrl-C and ``EXIT_TERMINATED`` (143) after SIGTERM. Usage errors are
         reported by :mod:`argparse`, which raises :class:`SystemExit` with
         code 2 (``EXIT_USAGE``).
     """
+    from ._signals import Terminated, terminate_as_interrupt
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        args.func(args)
+        with terminate_as_interrupt():  # SIGTERM unwinds like Ctrl-C: staging and temporary folders are removed
+            args.func(args)
+    except KeyboardInterrupt as exc:
+        print(f"tea-cosim: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}", file=sys.stderr)
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     except TeaCosimError as exc:
         print(f"tea-cosim: error: {exc}", file=sys.stderr)
         return EXIT_ERROR

@@ -28,6 +28,8 @@ All numbers are simulated: the population, the teachers, the sensors and the pla
 
 import json
 import math
+import os
+import tempfile
 import threading
 import time
 from dataclasses import asdict, dataclass, field
@@ -54,6 +56,7 @@ __all__ = [
     "run_trial",
     "run_trials",
     "make_client",
+    "check_results_path",
     "write_results",
     "read_results",
     "wilson_interval",
@@ -622,12 +625,20 @@ def make_client(address=None, n_workers=2, timeout=5.0):
                       scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
     if not isinstance(address, str) or "://" not in address:
         raise InputError(f"Parameter `address`: expected a scheduler address like 'tcp://host:8786', got {address!r}")
+    scheme, _, location = address.partition("://")
+    if scheme not in SCHEDULER_SCHEMES:
+        raise InputError(f"Parameter `address`: unknown scheme {scheme!r} in {address!r}; expected one of "
+                         + ", ".join(f"'{s}://'" for s in SCHEDULER_SCHEMES))
+    host, _, port = location.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError(f"Parameter `address`: expected 'HOST:PORT' after {scheme}://, got {address!r}")
     try:
         timeout = float(timeout)
     except (TypeError, ValueError) as exc:
         raise InputError(f"Parameter `timeout`: expected a number of seconds, got {timeout!r}") from exc
     if not (math.isfinite(timeout) and timeout > 0):
         raise InputError(f"Parameter `timeout`: must be finite and > 0, got {timeout!r}")
+    _probe_scheduler(address, timeout)
     try:
         return Client(address, timeout=timeout)
     except (OSError, TimeoutError) as exc:
@@ -636,7 +647,83 @@ def make_client(address=None, n_workers=2, timeout=5.0):
         ) from exc
 
 
+#: Address schemes :func:`make_client` accepts (Dask's TCP and TLS transports).
+SCHEDULER_SCHEMES = ("tcp", "tls")
+
+
+def _probe_scheduler(address, timeout):
+    """Connect and complete Dask's handshake within ``timeout`` s, or raise :class:`TeaCosimError`.
+
+    ``distributed``'s own connect does not bound the handshake: a server that accepts TCP but never answers
+    made ``Client(address, timeout=2)`` wait forever. The probe runs in its own thread and event loop, so it
+    also works where a loop is already running (a notebook).
+    """
+    import asyncio
+    import concurrent.futures
+
+    from distributed.comm import connect
+
+    async def probe():
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        comm.abort()
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        try:
+            pool.submit(asyncio.run, probe()).result()
+        except (OSError, TimeoutError, asyncio.TimeoutError) as exc:
+            why = str(exc) or "no Dask handshake"
+            raise TeaCosimError(f"Parameter `address`: no Dask scheduler answered at {address} within "
+                                f"{timeout:g} s ({why})") from exc
+        except ValueError as exc:
+            raise InputError(f"Parameter `address`: {address!r} is not a usable scheduler address ({exc})") from exc
+
+
 # ------------------------------------------------------------------------------------------- results file
+def check_results_path(path, create=True):
+    """Check, before any trial runs, that a trial table and its sidecar can be written at ``path``.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV path to be given to :func:`write_results`.
+    create : bool
+        Create the folder if it is missing (the check that it is writable then covers it).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        ``path`` ends in ``.json`` (the CSV would overwrite its own sidecar), is a folder, its folder is missing
+        (with ``create=False``) or cannot be created, or nothing can be written there. Nothing is left on disk.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        raise InputError(f"Parameter `path`: {str(path)!r} ends in .json, the name of the run's own sidecar; "
+                         "give the table a .csv name")
+    if path.is_dir():
+        raise InputError(f"Parameter `path`: {str(path)!r} is a folder; give a file name such as trials.csv")
+    for other in (path, path.with_suffix(".json")):
+        if other.exists() and not os.access(other, os.W_OK):
+            raise InputError(f"Parameter `path`: {str(other)!r} exists and is not writable")
+    if not path.parent.is_dir():
+        if not create:
+            raise InputError(f"Parameter `path`: folder {path.parent} does not exist")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"Parameter `path`: cannot create the folder {path.parent} ({exc.strerror})") from exc
+    try:  # the real test of writability (os.access is fooled by read-only mounts and root)
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=path.parent)
+    except OSError as exc:
+        raise InputError(f"Parameter `path`: cannot write into {path.parent} ({exc.strerror})") from exc
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
 def write_results(table, path, metadata=None):
     """Write a trial table as CSV with its configuration and seeds in a JSON sidecar, each file atomically.
 
@@ -648,7 +735,8 @@ def write_results(table, path, metadata=None):
     table : pandas.DataFrame
         A table from :func:`run_trials` (or any tidy table).
     path : path-like
-        The CSV path; the sidecar is ``path`` with suffix ``.json``.
+        The CSV path; the sidecar is ``path`` with suffix ``.json`` (so ``path`` must not end in ``.json``; see
+        :func:`check_results_path`).
     metadata : dict, optional
         Written to the sidecar; ``table.attrs["config"]`` by default.
 
@@ -661,9 +749,7 @@ def write_results(table, path, metadata=None):
 
     if not isinstance(table, pd.DataFrame):
         raise InputError(f"Parameter `table`: expected a pandas DataFrame, got {type(table).__name__}")
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InputError(f"Parameter `path`: folder {path.parent} does not exist")
+    path = check_results_path(path, create=False)
     meta = dict(table.attrs.get("config", {}) if metadata is None else metadata)
     meta["columns"] = {c: str(t) for c, t in table.dtypes.items()}
     sidecar = path.with_suffix(".json")

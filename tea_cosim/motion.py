@@ -223,9 +223,26 @@ class PluckingModel:
         return model
 
     def motion_time(self, k):
-        """Motion time T(k) in whole steps (at least 2)."""
-        check_positive(k, "k")
-        return max(2, int(round(float(self.timing.predict(k)))))
+        """Motion time T(k) in whole steps, by :meth:`tea_cosim.timing.TimingModel.predict_steps`.
+
+        Parameters
+        ----------
+        k : float
+            Measured stiffness (N/m), > 0.
+
+        Returns
+        -------
+        int
+            Between 2 and :data:`tea_cosim.timing.MAX_MOTION_STEPS`.
+
+        Raises
+        ------
+        InputError
+            When the law gives fewer than 2 steps or more than the maximum at ``k`` (far outside the taught
+            stiffnesses). Such a T is refused, not clipped: a 2-step motion turns the hand by its full angle in
+            0.1 s and a motion of hours is no plucking motion, and neither should look like a valid result.
+        """
+        return self.timing.predict_steps(check_positive(k, "k"))
 
     def activations(self, k):
         """(alpha1, alpha2) for a measured k (eqs. (15), (16)), clipped to [0, 1]."""

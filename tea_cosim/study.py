@@ -7,9 +7,17 @@ returns a short table of our numbers beside the paper's.
 
 The whole run is written into a staging folder beside ``results/`` and swapped in only when everything has
 finished, so an interrupted or failed run leaves the previous results intact (and removes its staging folder).
+SIGTERM is handled like Ctrl-C, and the notebook kernels keep their temporary files (extracted FMUs, the
+kernel's connection file) inside the staging folder, so nothing is left behind either way.
+
+Only a folder that a previous study wrote (it holds the marker file :data:`STUDY_MARKER`) or an empty one is
+ever replaced: anything else given as the output is refused, and no user file is deleted. A lock file beside
+the output (:data:`LOCK_SUFFIX`, held with ``fcntl.flock`` for the whole run) makes a second study into the
+same folder refuse at once instead of racing the first.
 """
 
 import base64
+import fcntl
 import html
 import json
 import os
@@ -21,10 +29,17 @@ import time
 from pathlib import Path
 
 from ._atomic import write_atomic
+from ._signals import child_tempdir, terminate_as_interrupt
 from .errors import TeaCosimError
 from .notebook import REPORT_MIME
 
-__all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS", "BENCHMARKS", "summary_table", "write_atomic"]
+__all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS", "BENCHMARKS", "summary_table", "write_atomic",
+           "STUDY_MARKER", "LOCK_SUFFIX"]
+
+#: File every study writes into its output folder; only a folder holding it is ever replaced.
+STUDY_MARKER = ".tea-cosim-study"
+#: The lock file of an output folder ``results`` is ``.results`` + this, beside it.
+LOCK_SUFFIX = ".lock"
 
 #: Parameters that make each notebook quick (``make study FAST=1``).
 FAST_PARAMETERS = {
@@ -258,16 +273,73 @@ def run_study(out_dir=None, fast=False, notebooks=None, benchmarks=True, log=pri
     if unknown:
         raise TeaCosimError(f"Parameter `parameters`: no notebook declares {unknown}; known: {sorted(known)}")
     final_dir = Path(out_dir or _repo_root() / "results")
+    _check_replaceable(final_dir)
     final_dir.parent.mkdir(parents=True, exist_ok=True)
-    out_dir = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))
-    try:
-        summary = _run_into(out_dir, final_dir, fast, notebooks, benchmarks, log, parameters)
-    except BaseException:
-        shutil.rmtree(out_dir, ignore_errors=True)
-        raise
-    _swap_in(out_dir, final_dir)
+    with _locked(final_dir), terminate_as_interrupt():
+        _check_replaceable(final_dir)  # again under the lock: another study may have just written it
+        out_dir = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.partial-", dir=final_dir.parent))
+        try:
+            # the kernels' temporary files live in the staging folder and go with it
+            with child_tempdir(parent=out_dir, prefix=".tmp-"):
+                summary = _run_into(out_dir, final_dir, fast, notebooks, benchmarks, log, parameters)
+            write_atomic(out_dir / STUDY_MARKER, json.dumps({"written_by": "tea_cosim.study.run_study"}) + "\n")
+            _swap_in(out_dir, final_dir)
+        except BaseException:
+            shutil.rmtree(out_dir, ignore_errors=True)
+            raise
     log(f"study written to {final_dir} in {summary['seconds']} s")
     return summary
+
+
+def _check_replaceable(final_dir):
+    """Refuse an output that is not a folder, or a non-empty folder that no study wrote."""
+    if final_dir.is_symlink() or (final_dir.exists() and not final_dir.is_dir()):
+        raise TeaCosimError(f"Parameter `out_dir`: {final_dir} exists and is not a folder; a study writes a "
+                            "folder and will not replace it")
+    if final_dir.is_dir() and not (final_dir / STUDY_MARKER).is_file() and any(final_dir.iterdir()):
+        raise TeaCosimError(f"Parameter `out_dir`: {final_dir} holds files that no study wrote (no "
+                            f"{STUDY_MARKER} marker in it); give an empty or new folder, or a previous "
+                            "study's, so that nothing of yours is deleted")
+
+
+class _locked:
+    """Hold ``.<name>.lock`` beside ``final_dir`` with ``flock`` (released by the kernel even on a crash)."""
+
+    def __init__(self, final_dir):
+        self.final_dir = final_dir
+        self.path = final_dir.parent / f".{final_dir.name}{LOCK_SUFFIX}"
+        self.fd = None
+
+    def __enter__(self):
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise TeaCosimError(f"Parameter `out_dir`: another study is writing into {self.final_dir} "
+                                f"(it holds {self.path}); wait for it or choose another folder") from None
+        # the previous holder removes the file when it finishes: a lock on its old inode would guard nothing
+        if os.fstat(fd).st_ino != getattr(_stat_or_none(self.path), "st_ino", None):
+            os.close(fd)
+            raise TeaCosimError(f"Parameter `out_dir`: another study just finished writing beside {self.path}; "
+                                "run again")
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc):
+        try:
+            os.unlink(self.path)
+        finally:
+            os.close(self.fd)
+
+
+def _stat_or_none(path):
+    try:
+        return os.stat(path)
+    except FileNotFoundError:
+        return None
 
 
 def _swap_in(staging, final_dir):
@@ -277,7 +349,12 @@ def _swap_in(staging, final_dir):
         old = Path(tempfile.mkdtemp(prefix=f".{final_dir.name}.previous-", dir=final_dir.parent))
         os.rmdir(old)
         os.replace(final_dir, old)
-    os.replace(staging, final_dir)
+    try:
+        os.replace(staging, final_dir)
+    except BaseException:
+        if old is not None:
+            os.replace(old, final_dir)  # put the previous results back
+        raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 

@@ -48,7 +48,21 @@ __all__ = [
     "activations_for",
     "mean_squared_error",
     "PAPER_LAW",
+    "MAX_MOTION_STEPS",
+    "MAX_NFEV",
+    "TimingFits",
 ]
+
+#: Longest motion :meth:`TimingModel.predict_steps` renders: 1,200 steps, 2 minutes at 10 Hz. Taught plucking
+#: motions last seconds; a law that gives minutes is extrapolated far beyond its data (an exponential law at
+#: k = 1e4 N/m gave 23 million steps) and its motion is refused rather than rendered.
+MAX_MOTION_STEPS = 1200
+
+#: Evaluation limit of each robust fit (``max_nfev`` of :func:`scipy.optimize.least_squares`). SciPy's default
+#: (100 x the number of parameters for ``trf``) stopped 27-29 % of the binomial-power bootstrap refits before
+#: they converged, and dropping them narrowed the intervals; 2,000 already dropped none of 200 on the default
+#: demonstrations. The drops that remain are counted in :attr:`TimingModel.n_bootstrap_failed`.
+MAX_NFEV = 5000
 
 ROBUST_LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 
@@ -297,29 +311,39 @@ class TimingModel:
             out = FAMILIES[self.family].f(arr, self.params)
         return float(out) if out.ndim == 0 else out
 
-    def predict_steps(self, k):
+    def predict_steps(self, k, max_steps=MAX_MOTION_STEPS):
         """Motion time rounded to a whole number of steps, as needed to render a primitive.
 
         Parameters
         ----------
         k : float
             Stiffness (N/m), > 0.
+        max_steps : int
+            The longest motion accepted (steps); :data:`MAX_MOTION_STEPS` by default.
 
         Returns
         -------
         int
-            ``round(T(k))``, at least 2.
+            ``round(T(k))``, between 2 and ``max_steps``.
 
         Raises
         ------
         InputError
-            When the law gives fewer than 2 steps (or a non-finite value) at ``k``.
+            When the law gives fewer than 2 steps, more than ``max_steps`` or a non-finite value at ``k``: such
+            a T is an extrapolation the law cannot support, and neither a 2-step jerk nor a motion of hours is
+            clipped into something that looks valid.
         """
         if np.ndim(k) != 0:
             raise InputError(f"Parameter `k`: expected a single stiffness, got shape {np.shape(k)}")
         T = self.predict(k)
+        where = (f" (the law was fitted on k = {self.k_range[0]:.4g}..{self.k_range[1]:.4g} N/m)"
+                 if self.k_range is not None else "")
         if not np.isfinite(T) or round(T) < 2:
-            raise InputError(f"Parameter `k`: the {self.family} law gives T = {T:.4g} steps at k = {k}, need >= 2")
+            raise InputError(f"Parameter `k`: the {self.family} law gives T = {T:.4g} steps at k = {k:g} N/m, "
+                             f"need >= 2{where}")
+        if T > max_steps:
+            raise InputError(f"Parameter `k`: the {self.family} law gives T = {T:.4g} steps at k = {k:g} N/m, more "
+                             f"than the {max_steps} steps a motion may last{where}")
         return int(round(T))
 
 
@@ -342,7 +366,8 @@ def _robust_fit(fam, name, k, T, x0, loss, f_scale):
             return fam.jac(k, p)
 
     try:
-        res = least_squares(residuals, x0, jac=jacobian, loss=loss, f_scale=f_scale, x_scale="jac", method="trf")
+        res = least_squares(residuals, x0, jac=jacobian, loss=loss, f_scale=f_scale, x_scale="jac", method="trf",
+                            max_nfev=MAX_NFEV)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise SolverError(f"timing fit `{name}`: least_squares failed: {exc}") from exc
     if not res.success or not np.all(np.isfinite(res.x)) or not np.all(np.isfinite(res.fun)):
@@ -447,6 +472,33 @@ def fit_timing(k, T, family, loss="soft_l1", f_scale=1.0, n_bootstrap=200, rando
                        n_bootstrap_failed=n_failed)
 
 
+class TimingFits(list):
+    """The laws :func:`fit_all` fitted, by increasing MSE (a list), and the families that did not converge.
+
+    Parameters
+    ----------
+    models : iterable of TimingModel
+        The fitted laws.
+    failures : sequence of (str, str), optional
+        ``(family, message)`` of each family whose fit did not converge.
+
+    Attributes
+    ----------
+    failures : list of (str, str)
+    n_bootstrap_failed : dict of str -> int
+        Dropped bootstrap refits of each fitted family (see :attr:`TimingModel.n_bootstrap_failed`).
+    """
+
+    def __init__(self, models=(), failures=()):
+        super().__init__(models)
+        self.failures = list(failures)
+
+    @property
+    def n_bootstrap_failed(self):
+        """Dropped bootstrap refits of each fitted family, ``{family: count}``."""
+        return {m.family: m.n_bootstrap_failed for m in self}
+
+
 def fit_all(k, T, families=None, **kwargs):
     """Fit every family and sort the laws by MSE on the data (the paper's selection).
 
@@ -462,13 +514,14 @@ def fit_all(k, T, families=None, **kwargs):
 
     Returns
     -------
-    list of TimingModel
-        Increasing MSE.
+    TimingFits
+        The converged laws by increasing MSE; a family whose fit does not converge drops out and is listed in
+        ``failures`` (as :meth:`tea_cosim.motion.PluckingModel.learn` does).
 
     Raises
     ------
     SolverError
-        If any family's fit does not converge.
+        If no family's fit converges.
 
     Examples
     --------
@@ -483,8 +536,15 @@ def fit_all(k, T, families=None, **kwargs):
         _check_family(name)
     kwargs = dict(kwargs)
     kwargs["random_state"] = as_generator(kwargs.get("random_state"))
-    models = [fit_timing(k, T, name, **kwargs) for name in names]
-    return sorted(models, key=lambda m: m.mse)
+    models, failures = [], []
+    for name in names:
+        try:
+            models.append(fit_timing(k, T, name, **kwargs))
+        except SolverError as exc:
+            failures.append((name, str(exc)))
+    if not models:
+        raise SolverError("no motion-time law converged: " + "; ".join(f"{f}: {m}" for f, m in failures))
+    return TimingFits(sorted(models, key=lambda m: m.mse), failures)
 
 
 def mean_squared_error(model, k, T):
