@@ -66,7 +66,7 @@ def as_generator(random_state, name="random_state", allow_none=True):
     Parameters
     ----------
     random_state : numpy.random.Generator, int, numpy.random.SeedSequence or None
-        The source of randomness; booleans are refused.
+        The source of randomness; booleans and negative seeds are refused.
     name : str
         The parameter's name in the error message.
     allow_none : bool
@@ -80,6 +80,8 @@ def as_generator(random_state, name="random_state", allow_none=True):
         return random_state
     seed_like = isinstance(random_state, (numbers.Integral, np.random.SeedSequence)) and not isinstance(
         random_state, (bool, np.bool_))
+    if isinstance(random_state, numbers.Integral) and seed_like and random_state < 0:
+        raise InputError(f"Parameter `{name}`: a seed must be a whole number >= 0, got {random_state!r}")
     if seed_like or (allow_none and random_state is None):
         return np.random.default_rng(random_state)
     expected = "a numpy Generator or an int seed" + (" or None" if allow_none else "")

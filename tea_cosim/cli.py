@@ -200,6 +200,16 @@ def _positive_int(text):
     return v
 
 
+def _seed(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"a seed must be a whole number >= 0, got {v}")
+    return v
+
+
 def build_parser():
     """The argument parser of ``tea-cosim``."""
     from .motion import STRATEGIES
@@ -228,13 +238,13 @@ def build_parser():
                        epilog="examples: tea-cosim measure-k --k 300 ; tea-cosim measure-k --seed 4")
     m.add_argument("--k", type=_positive_float, default=None,
                    help="branch stiffness of the plant (N/m); default: a leaf drawn from the population")
-    m.add_argument("--seed", type=int, default=0, help="seed of the leaf and the sensor noise")
+    m.add_argument("--seed", type=_seed, default=0, help="seed of the leaf and the sensor noise")
     m.add_argument("--averaging", type=_positive_float, default=1.0, help="averaging time before and after (s)")
     m.add_argument("--lift", type=_positive_float, default=0.01, help="lift (m), force-limited")
     m.set_defaults(func=_measure_k)
 
     def model_options(p):
-        p.add_argument("--seed", type=int, default=0, help="seed of the simulated teachers (and the run)")
+        p.add_argument("--seed", type=_seed, default=0, help="seed of the simulated teachers (and the run)")
         p.add_argument("--strategy", default="probabilistic", choices=sorted(STRATEGIES), help="how to make the motion")
 
     g = sub.add_parser("generate", help="write a motion for a measured stiffness as 10 Hz waypoints (CSV)",
@@ -262,7 +272,7 @@ def build_parser():
     e.add_argument("--out", default=None, help="CSV file for the trial table (a .json beside it records the run)")
     e.add_argument("--demos", default=None, help="learn from this folder of CSV demonstrations instead")
     e.add_argument("--progress", action="store_true", help="show a progress bar")
-    e.add_argument("--seed", type=int, default=0, help="seed of the teachers, leaves and sensors")
+    e.add_argument("--seed", type=_seed, default=0, help="seed of the teachers, leaves and sensors")
     e.set_defaults(func=_experiment)
 
     s = sub.add_parser("study", help="execute every notebook with papermill into results/",

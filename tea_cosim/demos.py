@@ -6,9 +6,10 @@ pose, together with the branch stiffness ``k`` (N/m) measured before teaching, a
 
 CSV format
 ----------
-UTF-8 text. First, comment lines starting with ``#``; those of the form ``# key: value`` carry data:
+UTF-8 text (a leading byte-order mark is accepted). First, comment lines starting with ``#``; those of the form ``# key: value`` carry data:
 
-* ``# stiffness_N_per_m: 320.5`` (required) — the stiffness, > 0;
+* ``# stiffness_N_per_m: 320.5`` (required) — the stiffness, > 0; repeating it with another value is an
+  error;
 * ``# key: value`` — metadata; a value that reads as a finite number becomes an ``int`` or ``float``,
   anything else stays a string (surrounding spaces stripped).
 
@@ -22,6 +23,10 @@ ignored. Times must be strictly increasing and uniformly spaced at 0.1 s (within
     time_s,y_m,z_m,theta_x_rad
     0.0,0.0,0.0,0.0
     0.1,0.0004,0.0011,0.021
+
+Values are checked for plausible units: a hand displacement beyond :data:`PLAUSIBLE_DISPLACEMENT_M` or a
+rotation beyond :data:`PLAUSIBLE_ROTATION_RAD` looks like millimetres or degrees under the m / rad header and
+raises an :class:`ImplausibleUnitWarning` naming the file and the column.
 
 Binary format
 -------------
@@ -39,6 +44,7 @@ import math
 import numbers
 import os
 import tempfile
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -59,7 +65,25 @@ __all__ = [
     "read_npz",
     "load_folder",
     "split_by_stiffness",
+    "ImplausibleUnitWarning",
+    "PLAUSIBLE_DISPLACEMENT_M",
+    "PLAUSIBLE_ROTATION_RAD",
+    "MAX_LENGTH_RATIO",
 ]
+
+#: Largest |y| or |z| (m) read without a warning: a plucking motion moves the hand by centimetres, so half a
+#: metre is already far beyond one, while the same motion logged in millimetres exceeds it.
+PLAUSIBLE_DISPLACEMENT_M = 0.5
+#: Largest |theta_x| (rad) read without a warning: a full turn; a rotation logged in degrees exceeds it as soon
+#: as it passes 6.3 degrees.
+PLAUSIBLE_ROTATION_RAD = 2 * math.pi
+#: :func:`load_folder` refuses a demonstration longer than this many times the median length of the folder's
+#: demonstrations: every primitive is padded to the longest one, so one log left running would stretch them all.
+MAX_LENGTH_RATIO = 10.0
+
+
+class ImplausibleUnitWarning(UserWarning):
+    """A demonstration's values look like millimetres or degrees under the m / rad header."""
 
 #: Sampling rate of taught motions (the paper's 10 Hz).
 SAMPLE_RATE_HZ = 10.0
@@ -278,18 +302,23 @@ def read_csv(path):
     Raises
     ------
     InputError
-        Missing file, missing or invalid stiffness, wrong header or units, a row that is not four finite
-        numbers, a time grid not at 10 Hz; the message names the file and the line.
+        Missing file, missing, invalid or conflicting stiffness lines, wrong header or units, a row that is not
+        four finite numbers, a time grid not at 10 Hz; the message names the file and the line.
+
+    Warns
+    -----
+    ImplausibleUnitWarning
+        A column whose values look like millimetres or degrees (see the module docstring).
     """
     path = Path(path)
     where = f"file {str(path)!r}"
     if not path.is_file():
         raise InputError(f"Parameter `path`: {where} does not exist or is not a file")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark, as spreadsheet programs write, is dropped
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"Parameter `path`: cannot read {where}: {exc}") from exc
-    stiffness, stiffness_line, metadata = None, None, {}
+    stiffness, stiffness_line, first_stiffness, metadata = None, None, None, {}
     header_seen, rows, row_lines = False, [], []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
@@ -310,7 +339,11 @@ def read_csv(path):
                 if stiffness is None or not math.isfinite(stiffness) or stiffness <= 0:
                     raise InputError(f"Parameter `path`: {where}, line {lineno}: {_STIFFNESS_KEY} must be a "
                                      f"finite number > 0, got {value!r}")
-                stiffness_line = lineno
+                if stiffness_line is not None and stiffness != first_stiffness:
+                    raise InputError(f"Parameter `path`: {where}: two different {_STIFFNESS_KEY} lines, "
+                                     f"{first_stiffness!r} (line {stiffness_line}) and {stiffness!r} (line {lineno})")
+                if stiffness_line is None:
+                    first_stiffness, stiffness_line = stiffness, lineno
             elif key:
                 metadata[key] = _parse_value(value)
             continue
@@ -343,10 +376,23 @@ def read_csv(path):
     problem = _time_grid_problem(data[:, 0])
     if problem is not None:
         raise InputError(f"Parameter `path`: {where}, line {row_lines[problem[0]]}: {problem[1]}")
+    _warn_on_implausible_units(data, where)
     try:
         return Demonstration(data[:, 0], data[:, 1], data[:, 2], data[:, 3], stiffness, metadata)
     except InputError as exc:
         raise InputError(f"Parameter `path`: {where}: {exc}") from exc
+
+
+def _warn_on_implausible_units(data, where):
+    """Warn once per column whose largest magnitude looks like mm or degrees; ``data`` has shape (n, 4)."""
+    for j, (column, limit, unit) in enumerate(((CSV_HEADER[1], PLAUSIBLE_DISPLACEMENT_M, "millimetres"),
+                                               (CSV_HEADER[2], PLAUSIBLE_DISPLACEMENT_M, "millimetres"),
+                                               (CSV_HEADER[3], PLAUSIBLE_ROTATION_RAD, "degrees")), start=1):
+        largest = float(np.max(np.abs(data[:, j])))
+        if largest > limit:
+            warnings.warn(ImplausibleUnitWarning(
+                f"{where}, column {column}: |value| reaches {largest:.4g}, beyond the plausible {limit:.3g}; "
+                f"are these {unit}? The column must be in {column.rsplit('_', 1)[1]}"), stacklevel=3)
 
 
 def write_npz(demo, path):
@@ -438,7 +484,9 @@ def load_folder(directory):
     Raises
     ------
     InputError
-        Not a folder, no CSV file in it, or a file that does not read (see :func:`read_csv`).
+        Not a folder, no CSV file in it, a file that does not read (see :func:`read_csv`), or (with 3 files or
+        more) a demonstration longer than :data:`MAX_LENGTH_RATIO` times the median length, named. It is
+        refused rather than warned about because it changes every learned primitive, not only its own fit.
     """
     directory = Path(directory)
     if not directory.is_dir():
@@ -446,7 +494,15 @@ def load_folder(directory):
     files = sorted(p for p in directory.glob("*.csv") if p.is_file())
     if not files:
         raise InputError(f"Parameter `directory`: no *.csv demonstration in {str(directory)!r}")
-    return [read_csv(p) for p in files]
+    demos = [read_csv(p) for p in files]
+    lengths = np.array([d.motion_time for d in demos])
+    typical = float(np.median(lengths))
+    if len(demos) >= 3 and lengths.max() > MAX_LENGTH_RATIO * typical:
+        i = int(np.argmax(lengths))
+        raise InputError(f"Parameter `directory`: {str(files[i])!r} has {lengths[i]} samples, more than "
+                         f"{MAX_LENGTH_RATIO:g} times the median {typical:g} of the folder's demonstrations; every "
+                         "primitive is padded to the longest demonstration, so trim or remove it")
+    return demos
 
 
 def split_by_stiffness(demos, threshold):

@@ -85,6 +85,8 @@ __all__ = [
     "averaging_error_study",
     "SLIP_TOLERANCE_M",
     "MIN_LIFT_M",
+    "MAX_AVERAGING_TIME_S",
+    "MAX_SAMPLE_RATE_HZ",
     "POPULATION_K_RANGE",
 ]
 
@@ -93,6 +95,12 @@ SLIP_TOLERANCE_M = 1e-5
 #: Smallest lift (m) a stiffness is computed from: 1 % of the nominal lift; below it the force-limited lift of a
 #: very stiff branch says little more than "stiffer than max_force / MIN_LIFT_M".
 MIN_LIFT_M = 1e-4
+#: Longest averaging window (s). The paper's is 1 s and the error of the mean stops shrinking after a few
+#: seconds (notebook 01 goes up to 3 s); a minute keeps a measurement's simulation and memory small, where
+#: ``averaging_time = 1e9`` would have asked for 74 GiB before simulating anything.
+MAX_AVERAGING_TIME_S = 60.0
+#: Highest force sampling rate (Hz), the co-simulation's 1 kHz at the finest; the paper logs at 10 Hz.
+MAX_SAMPLE_RATE_HZ = 1000.0
 #: The notebook's assumed range of branch stiffness (N/m), sampled log-uniformly.
 POPULATION_K_RANGE = (30.0, 1000.0)
 _EPS_T = 1e-9  # s, tolerance when comparing the master's time grid with sample instants
@@ -131,10 +139,12 @@ class StiffnessProcedure:
     Parameters
     ----------
     averaging_time : float
-        Length of each force-averaging window (s); the paper's "experimentally determined" 1 s.
+        Length of each force-averaging window (s); the paper's "experimentally determined" 1 s. At most
+        :data:`MAX_AVERAGING_TIME_S`.
     sample_rate : float
         Rate at which the measured force is sampled for the averages (Hz); the paper's 10 Hz data rate. Each
-        window holds ``floor(averaging_time * sample_rate)`` samples, at least 2.
+        window holds ``floor(averaging_time * sample_rate)`` samples, at least 2. At most
+        :data:`MAX_SAMPLE_RATE_HZ`.
     lift : float
         Nominal lift of the hand (m); the paper's "approximately 1 cm".
     lift_time : float
@@ -167,6 +177,13 @@ class StiffnessProcedure:
         object.__setattr__(self, "settle_time", check_positive(self.settle_time, "settle_time", allow_zero=True))
         if self.lift < MIN_LIFT_M:
             raise InputError(f"Parameter `lift`: must be at least MIN_LIFT_M = {MIN_LIFT_M:g} m, got {self.lift!r}")
+        # bounded before anything is sized from them
+        if self.averaging_time > MAX_AVERAGING_TIME_S:
+            raise InputError(f"Parameter `averaging_time`: must be at most MAX_AVERAGING_TIME_S = "
+                             f"{MAX_AVERAGING_TIME_S:g} s, got {self.averaging_time!r}")
+        if self.sample_rate > MAX_SAMPLE_RATE_HZ:
+            raise InputError(f"Parameter `sample_rate`: must be at most MAX_SAMPLE_RATE_HZ = "
+                             f"{MAX_SAMPLE_RATE_HZ:g} Hz, got {self.sample_rate!r}")
         if self.samples_per_window < 2:
             raise InputError(
                 f"Parameter `averaging_time`: {self.averaging_time} s at {self.sample_rate} Hz gives "

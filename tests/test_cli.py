@@ -1,7 +1,11 @@
 """The tea-cosim command line: subcommands, outputs and exit codes a shell user relies on."""
 
+import os
+import signal
+import socket
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -104,3 +108,79 @@ def test_experiment_with_a_scheduler_that_does_not_answer():
     proc = run("experiment", "--trials", "1", "--scheduler", "tcp://127.0.0.1:9")
     assert proc.returncode == 1
     assert "no Dask scheduler answered at tcp://127.0.0.1:9" in proc.stderr
+
+
+# ------------------------------------------------------------------------------- outputs that must not lose data
+def test_study_refuses_a_users_folder_and_a_file(tmp_path):
+    mine = tmp_path / "mine"
+    (mine / "sub").mkdir(parents=True)
+    (mine / "notes.txt").write_text("keep me\n")
+    (mine / "sub" / "data.csv").write_text("1,2\n")
+    proc = run("study", "--fast", "1", "--no-benchmarks", "--out", str(mine))
+    assert proc.returncode == 1 and "holds files that no study wrote" in proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert (mine / "notes.txt").read_text() == "keep me\n" and (mine / "sub" / "data.csv").is_file()
+    a_file = tmp_path / "results.txt"
+    a_file.write_text("also mine\n")
+    proc = run("study", "--out", str(a_file))
+    assert proc.returncode == 1 and "exists and is not a folder" in proc.stderr
+    assert a_file.read_text() == "also mine\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "results.txt"]
+
+
+def test_experiment_into_its_own_sidecar_name_fails_before_any_trial(tmp_path):
+    start = time.perf_counter()
+    proc = run("experiment", "--trials", "50", "--out", str(tmp_path / "trials.json"))
+    assert proc.returncode == 1 and "ends in .json, the name of the run's own sidecar" in proc.stderr
+    assert time.perf_counter() - start < 30 and proc.stdout == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_experiment_into_an_unwritable_place_fails_before_any_trial_and_leaves_no_sidecar(tmp_path):
+    (tmp_path / "blocker").write_text("a file, not a folder\n")
+    proc = run("experiment", "--trials", "50", "--out", str(tmp_path / "blocker" / "trials.csv"))
+    assert proc.returncode == 1 and "Parameter `path`: cannot create the folder" in proc.stderr
+    assert proc.stdout == "" and sorted(p.name for p in tmp_path.iterdir()) == ["blocker"]
+
+
+@pytest.mark.parametrize("address, message", [
+    ("bogus://x:1", "unknown scheme 'bogus'"),
+    ("tcp://", "expected 'HOST:PORT' after tcp://"),
+])
+def test_experiment_with_a_malformed_scheduler_address_gives_one_line(address, message):
+    proc = run("experiment", "--trials", "1", "--scheduler", address)
+    assert proc.returncode == 1 and message in proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_experiment_with_a_server_that_never_answers_does_not_hang():
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(4)  # the kernel accepts connections on our behalf; nobody ever answers them
+        start = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "tea_cosim.cli", "experiment", "--trials", "1", "--scheduler",
+                               f"tcp://127.0.0.1:{server.getsockname()[1]}"], capture_output=True, text=True,
+                              timeout=120)
+    assert proc.returncode == 1 and "no Dask scheduler answered" in proc.stderr
+    assert time.perf_counter() - start < 60
+
+
+@pytest.mark.parametrize("workers", ["0", "2"])
+def test_sigterm_to_an_experiment_leaves_no_plant_folder(tmp_path, workers):
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    proc = subprocess.Popen([sys.executable, "-m", "tea_cosim.cli", "experiment", "--trials", "500", "--workers",
+                             workers], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        want = 1 + int(workers)  # the teaching process's plant, then one per worker
+        deadline = time.monotonic() + 90
+        while len(list(tmp_path.rglob("tea_plant_*"))) < want and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(list(tmp_path.rglob("tea_plant_*"))) >= want, "the plants never opened"
+        time.sleep(1.0)  # trials under way
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143 and err.strip().endswith("tea-cosim: terminated")
+    assert not list(tmp_path.rglob("tea_plant_*"))

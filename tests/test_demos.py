@@ -2,6 +2,7 @@
 
 import doctest
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from tea_cosim.demos import (
     CSV_HEADER,
     SAMPLE_RATE_HZ,
     Demonstration,
+    ImplausibleUnitWarning,
     load_folder,
     read_csv,
     read_npz,
@@ -126,7 +128,9 @@ class TestCsv:
     def test_round_trip_is_exact(self, tmp_path_factory, data, k, start):
         d = Demonstration.from_positions(np.array(data), k, {"note": "x"}, start_time=start)
         folder = tmp_path_factory.mktemp("rt")
-        assert read_csv(write_csv(d, folder / "d.csv")) == d
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ImplausibleUnitWarning)  # exactness is the point here, not units
+            assert read_csv(write_csv(d, folder / "d.csv")) == d
         assert read_npz(write_npz(d, folder / "d.npz")) == d
 
     def test_atomic_write_leaves_no_temporary_file_and_overwrites(self, tmp_path):

@@ -184,6 +184,16 @@ class TestFit:
         assert m.n_bootstrap_failed == 10
         assert m.ci["a"][0] < m.coefficients["a"] < m.ci["a"][1]
 
+    def test_binomial_power_bootstrap_refits_converge_within_the_evaluation_limit(self):
+        # the default demonstrations' k and T (seed 0, rounded): with SciPy's default max_nfev, 16 of these
+        # 30 refits stopped before converging (and the fit failed); the raised limit drops none
+        k = np.array([47.5, 32.2, 48.7, 31.8, 85.2, 96.5, 58.8, 97.2, 69.3, 429.3, 434.1, 449.0, 349.0, 780.7,
+                      489.4, 581.5, 498.9, 495.2, 347.0, 504.5, 479.3, 537.7, 420.9])
+        T = np.array([35, 31, 36, 29, 34, 34, 41, 34, 29, 68, 43, 45, 58, 54, 47, 50, 80, 54, 59, 69, 85, 53, 47.0])
+        fits = fit_all(k, T, families=["binomial_power"], n_bootstrap=30, random_state=0)
+        assert fits[0].n_bootstrap_failed <= 1
+        assert fits.n_bootstrap_failed == {"binomial_power": fits[0].n_bootstrap_failed} and fits.failures == []
+
     def test_too_many_failed_bootstrap_refits(self, monkeypatch):
         real = timing_module.least_squares
         calls = {"n": 0}
