@@ -140,10 +140,13 @@ def _learn(args):
 
 def _experiment(args):
     from ._signals import child_tempdir
-    from .experiment import check_results_path, make_client, outcome_table, run_trials, write_results
+    from .experiment import (check_results_path, check_scheduler_address, make_client, outcome_table, run_trials,
+                             write_results)
 
     if args.out:  # before any trial runs: a bad place must not cost the whole run
         check_results_path(args.out)
+    if args.scheduler:
+        check_scheduler_address(args.scheduler)
     _, model, origin = _model(args)
     # the local workers extract their FMUs into this folder, removed even when a worker is killed
     with child_tempdir():

@@ -56,6 +56,8 @@ __all__ = [
     "run_trial",
     "run_trials",
     "make_client",
+    "check_scheduler_address",
+    "SCHEDULER_SCHEMES",
     "check_results_path",
     "write_results",
     "read_results",
@@ -623,15 +625,7 @@ def make_client(address=None, n_workers=2, timeout=5.0):
         # may be held by another cluster on the machine, which would only raise a warning (an error in the tests)
         return Client(n_workers=int(n_workers), threads_per_worker=1, processes=True, dashboard_address=None,
                       scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
-    if not isinstance(address, str) or "://" not in address:
-        raise InputError(f"Parameter `address`: expected a scheduler address like 'tcp://host:8786', got {address!r}")
-    scheme, _, location = address.partition("://")
-    if scheme not in SCHEDULER_SCHEMES:
-        raise InputError(f"Parameter `address`: unknown scheme {scheme!r} in {address!r}; expected one of "
-                         + ", ".join(f"'{s}://'" for s in SCHEDULER_SCHEMES))
-    host, _, port = location.rpartition(":")
-    if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise InputError(f"Parameter `address`: expected 'HOST:PORT' after {scheme}://, got {address!r}")
+    check_scheduler_address(address)
     try:
         timeout = float(timeout)
     except (TypeError, ValueError) as exc:
@@ -649,6 +643,36 @@ def make_client(address=None, n_workers=2, timeout=5.0):
 
 #: Address schemes :func:`make_client` accepts (Dask's TCP and TLS transports).
 SCHEDULER_SCHEMES = ("tcp", "tls")
+
+
+def check_scheduler_address(address):
+    """Check the form ``SCHEME://HOST:PORT`` of a scheduler address, without connecting.
+
+    Parameters
+    ----------
+    address : str
+        For instance ``"tcp://host:8786"``; the scheme one of :data:`SCHEDULER_SCHEMES`.
+
+    Returns
+    -------
+    str
+        ``address``.
+
+    Raises
+    ------
+    InputError
+        Not a string, an unknown scheme, or no host or no valid port (1 to 65535).
+    """
+    if not isinstance(address, str) or "://" not in address:
+        raise InputError(f"Parameter `address`: expected a scheduler address like 'tcp://host:8786', got {address!r}")
+    scheme, _, location = address.partition("://")
+    if scheme not in SCHEDULER_SCHEMES:
+        raise InputError(f"Parameter `address`: unknown scheme {scheme!r} in {address!r}; expected one of "
+                         + ", ".join(f"'{s}://'" for s in SCHEDULER_SCHEMES))
+    host, _, port = location.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError(f"Parameter `address`: expected 'HOST:PORT' after {scheme}://, got {address!r}")
+    return address
 
 
 def _probe_scheduler(address, timeout):

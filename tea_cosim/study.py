@@ -10,8 +10,8 @@ finished, so an interrupted or failed run leaves the previous results intact (an
 SIGTERM is handled like Ctrl-C, and the notebook kernels keep their temporary files (extracted FMUs, the
 kernel's connection file) inside the staging folder, so nothing is left behind either way.
 
-Only a folder that a previous study wrote (it holds the marker file :data:`STUDY_MARKER`) or an empty one is
-ever replaced: anything else given as the output is refused, and no user file is deleted. A lock file beside
+Only a folder that a previous study wrote (it holds the marker file :data:`STUDY_MARKER`, or, from before the
+marker, a study's ``summary.json`` and ``index.html``) or an empty one is ever replaced: anything else given as the output is refused, and no user file is deleted. A lock file beside
 the output (:data:`LOCK_SUFFIX`, held with ``fcntl.flock`` for the whole run) makes a second study into the
 same folder refuse at once instead of racing the first.
 """
@@ -37,7 +37,7 @@ __all__ = ["notebook_paths", "run_study", "FAST_PARAMETERS", "BENCHMARKS", "summ
            "STUDY_MARKER", "LOCK_SUFFIX"]
 
 #: File every study writes into its output folder; only a folder holding it is ever replaced.
-STUDY_MARKER = ".tea-cosim-study"
+STUDY_MARKER = "tea-cosim-study.json"
 #: The lock file of an output folder ``results`` is ``.results`` + this, beside it.
 LOCK_SUFFIX = ".lock"
 
@@ -296,10 +296,22 @@ def _check_replaceable(final_dir):
     if final_dir.is_symlink() or (final_dir.exists() and not final_dir.is_dir()):
         raise TeaCosimError(f"Parameter `out_dir`: {final_dir} exists and is not a folder; a study writes a "
                             "folder and will not replace it")
-    if final_dir.is_dir() and not (final_dir / STUDY_MARKER).is_file() and any(final_dir.iterdir()):
+    if final_dir.is_dir() and not _written_by_study(final_dir) and any(final_dir.iterdir()):
         raise TeaCosimError(f"Parameter `out_dir`: {final_dir} holds files that no study wrote (no "
                             f"{STUDY_MARKER} marker in it); give an empty or new folder, or a previous "
                             "study's, so that nothing of yours is deleted")
+
+
+def _written_by_study(folder):
+    """The folder holds the marker, or is a study's output from before the marker (its summary and index)."""
+    if (folder / STUDY_MARKER).is_file():
+        return True
+    try:
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return (isinstance(summary, dict) and summary.get("simulated") is True and "notebooks" in summary
+            and (folder / "index.html").is_file())
 
 
 class _locked:

@@ -439,3 +439,19 @@ def test_the_maximum_averaging_time_itself_is_accepted():
 def test_an_absurd_sample_rate_is_refused():
     with pytest.raises(InputError, match="Parameter `sample_rate`: must be at most MAX_SAMPLE_RATE_HZ = 1000 Hz"):
         StiffnessProcedure(sample_rate=1e9)
+
+
+def test_a_study_folder_from_before_the_marker_is_still_replaced_but_a_lookalike_is_not(tmp_path, tiny_notebook):
+    old = tmp_path / "results"
+    old.mkdir()
+    (old / "summary.json").write_text('{"simulated": true, "notebooks": {}}')
+    (old / "index.html").write_text("<html></html>")
+    run_study(out_dir=old, notebooks=[tiny_notebook], **QUIET)
+    assert (old / STUDY_MARKER).is_file()
+    lookalike = tmp_path / "mine"
+    lookalike.mkdir()
+    (lookalike / "summary.json").write_text('{"my": "numbers"}')
+    (lookalike / "index.html").write_text("<html>my page</html>")
+    with pytest.raises(TeaCosimError, match="holds files that no study wrote"):
+        run_study(out_dir=lookalike, notebooks=[tiny_notebook], **QUIET)
+    assert (lookalike / "summary.json").read_text() == '{"my": "numbers"}'

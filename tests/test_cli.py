@@ -171,11 +171,11 @@ def test_sigterm_to_an_experiment_leaves_no_plant_folder(tmp_path, workers):
     proc = subprocess.Popen([sys.executable, "-m", "tea_cosim.cli", "experiment", "--trials", "500", "--workers",
                              workers], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        want = 1 + int(workers)  # the teaching process's plant, then one per worker
+        want = max(1, int(workers))  # the serial run's plant, or one per worker
         deadline = time.monotonic() + 90
         while len(list(tmp_path.rglob("tea_plant_*"))) < want and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert len(list(tmp_path.rglob("tea_plant_*"))) >= want, "the plants never opened"
+        assert len(list(tmp_path.rglob("tea_plant_*"))) >= want, f"no plants: {proc.poll()}, {os.listdir(tmp_path)}"
         time.sleep(1.0)  # trials under way
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
