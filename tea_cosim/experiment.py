@@ -778,8 +778,16 @@ def write_results(table, path, metadata=None):
     meta["columns"] = {c: str(t) for c, t in table.dtypes.items()}
     sidecar = path.with_suffix(".json")
     text = table.to_csv(index=False)  # built in memory first: a failing conversion touches no file
+    previous = sidecar.read_bytes() if sidecar.is_file() else None
     write_atomic(sidecar, json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n")
-    write_atomic(path, text)
+    try:
+        write_atomic(path, text)
+    except BaseException:  # no sidecar without its table: put the previous one back, or remove the new one
+        if previous is None:
+            sidecar.unlink(missing_ok=True)
+        else:
+            write_atomic(sidecar, previous)
+        raise
     return path, sidecar
 
 

@@ -455,3 +455,26 @@ def test_a_study_folder_from_before_the_marker_is_still_replaced_but_a_lookalike
     with pytest.raises(TeaCosimError, match="holds files that no study wrote"):
         run_study(out_dir=lookalike, notebooks=[tiny_notebook], **QUIET)
     assert (lookalike / "summary.json").read_text() == '{"my": "numbers"}'
+
+
+@pytest.mark.parametrize("had_results", [False, True])
+def test_a_table_that_fails_to_write_leaves_no_orphan_or_mismatched_sidecar(tmp_path, tiny_table, monkeypatch,
+                                                                            had_results):
+    import tea_cosim._atomic as atomic
+
+    path = tmp_path / "trials.csv"
+    if had_results:
+        ex.write_results(tiny_table, path, metadata={"run": "old"})
+    before = sorted((p.name, p.read_bytes()) for p in tmp_path.iterdir())
+    real_fsync, calls = atomic.os.fsync, {"n": 0}
+
+    def fsync_fails_for_the_table(fd):
+        calls["n"] += 1
+        if calls["n"] == 2:  # the sidecar went through; the table does not
+            raise OSError("disk full")
+        real_fsync(fd)
+
+    monkeypatch.setattr(atomic.os, "fsync", fsync_fails_for_the_table)
+    with pytest.raises(OSError, match="disk full"):
+        ex.write_results(tiny_table, path, metadata={"run": "new"})
+    assert sorted((p.name, p.read_bytes()) for p in tmp_path.iterdir()) == before
