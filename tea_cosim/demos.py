@@ -6,7 +6,8 @@ pose, together with the branch stiffness ``k`` (N/m) measured before teaching, a
 
 CSV format
 ----------
-UTF-8 text (a leading byte-order mark is accepted). First, comment lines starting with ``#``; those of the form ``# key: value`` carry data:
+UTF-8 text (a leading byte-order mark is accepted). First, comment lines starting with ``#``; those of the form
+``# key: value`` carry data:
 
 * ``# stiffness_N_per_m: 320.5`` (required) — the stiffness, > 0; repeating it with another value is an
   error;

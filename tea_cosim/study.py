@@ -11,9 +11,10 @@ SIGTERM is handled like Ctrl-C, and the notebook kernels keep their temporary fi
 kernel's connection file) inside the staging folder, so nothing is left behind either way.
 
 Only a folder that a previous study wrote (it holds the marker file :data:`STUDY_MARKER`, or, from before the
-marker, a study's ``summary.json`` and ``index.html``) or an empty one is ever replaced: anything else given as the output is refused, and no user file is deleted. A lock file beside
-the output (:data:`LOCK_SUFFIX`, held with ``fcntl.flock`` for the whole run) makes a second study into the
-same folder refuse at once instead of racing the first.
+marker, a study's ``summary.json`` and ``index.html``) or an empty one is ever replaced: anything else given as
+the output is refused, and no user file is deleted. A lock file beside the output (:data:`LOCK_SUFFIX`, held
+with ``fcntl.flock`` for the whole run) makes a second study into the same folder refuse at once instead of
+racing the first.
 """
 
 import base64
