@@ -5,6 +5,8 @@ previous files intact; :func:`read_results` restores the column types and ``attr
 """
 
 import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +14,52 @@ import numpy as np
 from ._atomic import write_atomic
 from .errors import InputError
 
-__all__ = ["write_results", "read_results"]
+__all__ = ["write_results", "read_results", "check_results_path"]
+
+def check_results_path(path, create=True):
+    """Check, before any trial runs, that a trial table and its sidecar can be written at ``path``.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV path to be given to :func:`write_results`.
+    create : bool
+        Create the folder if it is missing (the check that it is writable then covers it).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        ``path`` ends in ``.json`` (the CSV would overwrite its own sidecar), is a folder, its folder is missing
+        (with ``create=False``) or cannot be created, or nothing can be written there. Nothing is left on disk.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        raise InputError(f"Parameter `path`: {str(path)!r} ends in .json, the name of the run's own sidecar; "
+                         "give the table a .csv name")
+    if path.is_dir():
+        raise InputError(f"Parameter `path`: {str(path)!r} is a folder; give a file name such as trials.csv")
+    for other in (path, path.with_suffix(".json")):
+        if other.exists() and not os.access(other, os.W_OK):
+            raise InputError(f"Parameter `path`: {str(other)!r} exists and is not writable")
+    if not path.parent.is_dir():
+        if not create:
+            raise InputError(f"Parameter `path`: folder {path.parent} does not exist")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"Parameter `path`: cannot create the folder {path.parent} ({exc.strerror})") from exc
+    try:  # the real test of writability (os.access is fooled by read-only mounts and root)
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=path.parent)
+    except OSError as exc:
+        raise InputError(f"Parameter `path`: cannot write into {path.parent} ({exc.strerror})") from exc
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
 
 def write_results(table, path, metadata=None):
     """Write a trial table as CSV with its configuration and seeds in a JSON sidecar, each file atomically.
@@ -38,15 +85,21 @@ def write_results(table, path, metadata=None):
 
     if not isinstance(table, pd.DataFrame):
         raise InputError(f"Parameter `table`: expected a pandas DataFrame, got {type(table).__name__}")
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InputError(f"Parameter `path`: folder {path.parent} does not exist")
+    path = check_results_path(path, create=False)
     meta = dict(table.attrs.get("config", {}) if metadata is None else metadata)
     meta["columns"] = {c: str(t) for c, t in table.dtypes.items()}
     sidecar = path.with_suffix(".json")
     text = table.to_csv(index=False)  # built in memory first: a failing conversion touches no file
+    previous_sidecar = sidecar.read_bytes() if sidecar.is_file() else None
     write_atomic(sidecar, json.dumps(_jsonable(meta), indent=2, sort_keys=True) + "\n")
-    write_atomic(path, text)
+    try:
+        write_atomic(path, text)
+    except BaseException:  # no sidecar without its table: put the previous one back, or remove the new one
+        if previous_sidecar is None:
+            sidecar.unlink(missing_ok=True)
+        else:
+            write_atomic(sidecar, previous_sidecar)
+        raise
     return path, sidecar
 
 
