@@ -5,8 +5,9 @@ with the same seeds (common random numbers), so a change in the ranking comes fr
 draw. The factors:
 
 =======================  ===================================================================================
-``sensor_noise``         scale on the arm's torque-sensor noise and bias (:class:`~tea_cosim.robot.ForceSensing`);
-                         it enters through the stiffness measurement and the force the controller feels
+``sensor_noise``         scale on the arm's torque-sensor noise and bias (:class:`~tea_cosim.robot.ForceSensing`;
+                         1 is 0.05 N m noise and 0.1 N m bias per joint, 10 is 0.5 N m noise); it enters through
+                         the stiffness measurement and the force the controller feels
 ``grip_force``           the gripper's pinch force (N), :attr:`LeafPopulation.grip_normal_force`
 ``teacher_variability``  scale on the teachers' ``person_scatter`` and ``trial_scatter``
                          (:class:`~tea_cosim.teacher.TeacherModel`): the demonstrations are taught again and the
@@ -37,7 +38,7 @@ __all__ = ["FACTORS", "DEFAULT_LEVELS", "SensitivityResult", "sensitivity_study"
 
 #: What each factor means (its unit or what it scales).
 FACTORS = {
-    "sensor_noise": "scale on the torque sensors' noise and bias (1 = the arm's default)",
+    "sensor_noise": "scale on the torque sensors' noise and bias (1 = the arm's default, 0.05 N m noise per joint)",
     "grip_force": "gripper pinch force (N)",
     "teacher_variability": "scale on the teachers' person and trial scatter (1 = TeacherModel's default)",
     "teacher_pull_exponent": "exponent of the teachers' felt pull rate in k (TeacherModel.pull_force_rate_exponent)",
@@ -46,7 +47,7 @@ FACTORS = {
 
 #: Levels of each factor studied by default (the baseline's own value included).
 DEFAULT_LEVELS = {
-    "sensor_noise": (0.0, 1.0, 3.0),
+    "sensor_noise": (0.0, 1.0, 3.0, 10.0),  # 10: 0.5 N m of torque noise per joint
     "grip_force": (6.0, 10.0, 16.0),
     "teacher_variability": (0.5, 1.0, 2.0),
     "teacher_pull_exponent": (-0.05, 0.3),
@@ -147,8 +148,8 @@ def _scaled_sensing(setup, scale):
     from .robot import ForceSensing
 
     base = setup.sensing if setup.sensing is not None else ForceSensing()
-    return replace(setup, sensing=ForceSensing(noise_std=base.noise_std * scale, bias_std=base.bias_std * scale,
-                                               cutoff_hz=base.cutoff_hz))
+    # replace keeps the rest of the sensing model (filter, the firmware model's error)
+    return replace(setup, sensing=replace(base, noise_std=base.noise_std * scale, bias_std=base.bias_std * scale))
 
 
 def sensitivity_study(model, n_leaves, factors=None, strategies=PAPER_STRATEGIES, reference="probabilistic",

@@ -325,6 +325,25 @@ def test_sensitivity_verdicts_follow_the_paired_test(model):
         sensitivity_study(model, 2, factors={"wind": (1.0,)})
 
 
+def test_sensor_noise_factor_reaches_half_a_newton_metre_per_joint(model):
+    from tea_cosim.robot.sensing import TORQUE_NOISE_STD_NM, ForceSensing
+    from tea_cosim.sweep import DEFAULT_LEVELS, _scaled_sensing
+
+    top = max(DEFAULT_LEVELS["sensor_noise"])
+    assert top * TORQUE_NOISE_STD_NM == pytest.approx(0.5)
+    base = ex.TrialSetup(sensing=ForceSensing(model_mass_ratio=0.9, compensate_inertia=False))
+    noisy = _scaled_sensing(base, top).sensing
+    np.testing.assert_allclose(noisy.noise_std, 0.5)
+    np.testing.assert_allclose(noisy.bias_std, 10 * base.sensing.bias_std)
+    assert (noisy.model_mass_ratio, noisy.compensate_inertia) == (0.9, False)  # the rest of the model is kept
+    res = sensitivity_study(model, 2, factors={"sensor_noise": (top,)}, strategies=["probabilistic", "z"], seed=1)
+    at_top = res.trials[res.trials["factor"] == "sensor_noise"]
+    assert len(at_top) == 4 and set(at_top["outcome"]) <= {"success", "partial", "failure"}
+    assert np.isfinite(at_top["measured_k"]).all()
+    base_rows = res.trials[res.trials["factor"] == "baseline"]
+    assert not np.allclose(at_top["measured_k"].to_numpy(), base_rows["measured_k"].to_numpy())
+
+
 # ---------------------------------------------------------------------------------------------------- drawing
 def test_link_positions_end_at_the_end_effector_and_grasp_point():
     p = link_positions(HOME_Q)

@@ -11,7 +11,7 @@ from tea_cosim.robot.codegen import CompiledFunction, find_c_compiler
 from tea_cosim.robot.kinematics import JOINT_LOWER_RAD, JOINT_UPPER_RAD, TORQUE_LIMITS_NM, VELOCITY_LIMITS_RAD_S
 
 DT = 0.01
-QUIET = ForceSensing(noise_std=0.0, bias_std=0.0, cutoff_hz=None)
+QUIET = ForceSensing(noise_std=0.0, bias_std=0.0, cutoff_hz=None, model_mass_ratio=1.0)
 
 
 def pull_and_rotate(duration=4.0, total=6.0, amplitude=(0.03, 0.05, 1.2)):

@@ -24,7 +24,7 @@ class TestEstimate:
         np.testing.assert_allclose(estimate_wrench(DEFAULT_GRASP_Q, WRENCH, bias), expected, atol=1e-12)
 
     def test_noise_only_is_unbiased_on_average(self):
-        sensing = ForceSensing(noise_std=0.05, bias_std=0.0, cutoff_hz=None)
+        sensing = ForceSensing(noise_std=0.05, bias_std=0.0, cutoff_hz=None, model_mass_ratio=1.0)
         arm = Jaco2(sensing=sensing, random_state=3)
         out = arm.track(np.zeros((3000, 3)), wrench=WRENCH)
         m = out["measured_wrench"][1:]
@@ -33,8 +33,8 @@ class TestEstimate:
         assert np.all(m.std(axis=0) > 0.01)  # and it is noisy
 
     def test_filtered_estimate_is_unbiased_and_smoother(self):
-        raw = Jaco2(sensing=ForceSensing(bias_std=0.0, cutoff_hz=None), random_state=4)
-        filt = Jaco2(sensing=ForceSensing(bias_std=0.0, cutoff_hz=5.0), random_state=4)
+        raw = Jaco2(sensing=ForceSensing(bias_std=0.0, cutoff_hz=None, model_mass_ratio=1.0), random_state=4)
+        filt = Jaco2(sensing=ForceSensing(bias_std=0.0, cutoff_hz=5.0, model_mass_ratio=1.0), random_state=4)
         a = raw.track(np.zeros((2000, 3)), wrench=WRENCH)["measured_wrench"][100:]
         b = filt.track(np.zeros((2000, 3)), wrench=WRENCH)["measured_wrench"][100:]
         assert np.all(b.std(axis=0) < 0.7 * a.std(axis=0))
@@ -106,3 +106,103 @@ class TestCompliance:
             HandCompliance(stiffness_z=0.0)
         with pytest.raises(InputError, match="`wrench`: expected shape"):
             HandCompliance().deflection([1.0, 2.0])
+
+
+# ---------------------------------------------------------------------------------- the links' own torques
+def _lift(n=120, start=0.2, lift=0.01, duration=0.5, dt=0.01):
+    """The stiffness measurement's minimum-jerk lift as (reference, velocity), shapes (n, 3)."""
+    t = np.arange(n) * dt
+    s = np.clip((t - start) / duration, 0.0, 1.0)
+    z = lift * s**3 * (10 - 15 * s + 6 * s * s)
+    v = np.where((s > 0) & (s < 1), lift / duration * 30 * s * s * (1 - s) ** 2, 0.0)
+    zeros = np.zeros(n)
+    return np.c_[zeros, z, zeros], np.c_[zeros, v, zeros]
+
+
+EXACT = dict(noise_std=0.0, bias_std=0.0, cutoff_hz=None)
+
+
+class TestLinkTorques:
+    def test_the_estimate_reads_the_inertial_torques_of_the_servos_acceleration(self):
+        # Independent of the step Function: rebuild the servo's acceleration at the start of each period from the
+        # state (first-order lag towards the delayed command) and map M qdd + C qd through J^-T by hand.
+        from tea_cosim.robot.dynamics import inertial_torque
+        from tea_cosim.robot.kinematics import VELOCITY_LIMITS_RAD_S
+
+        arm = Jaco2(sensing=ForceSensing(**EXACT, model_mass_ratio=1.0, compensate_inertia=False), random_state=0)
+        ref, vel = _lift()
+        h = arm.dt_control / arm.servo.substeps
+        decay = np.exp(-h / arm.servo.time_constant)
+        state, worst, largest = arm.state, 0.0, 0.0
+        for k in range(len(ref)):
+            u = np.clip(state.command, -VELOCITY_LIMITS_RAD_S, VELOCITY_LIMITS_RAD_S)
+            qdd = (u + (state.qd - u) * decay - state.qd) / h
+            expected = estimate_wrench(state.q, WRENCH, -inertial_torque(state.q, state.qd, qdd))
+            state = arm.step(ref[k], vel[k], WRENCH)
+            assert not state.torque_saturated
+            worst = max(worst, np.abs(state.measured_wrench - expected).max())
+            largest = max(largest, np.abs(expected - WRENCH)[1])
+        assert worst < 1e-9
+        assert 0.8 < largest < 1.2  # the size the module states: up to about 1 N in Fz during the lift
+
+    def test_compensation_removes_the_models_share_of_the_inertial_torques(self):
+        ref, vel = _lift()
+
+        def error(**options):
+            arm = Jaco2(sensing=ForceSensing(**EXACT, **options), random_state=0)
+            return arm.track(ref, vel, wrench=WRENCH)["measured_wrench"] - WRENCH
+
+        raw = error(model_mass_ratio=1.0, compensate_inertia=False)
+        assert np.abs(raw[:, 1]).max() > 0.8
+        np.testing.assert_allclose(error(model_mass_ratio=1.0, compensate_inertia=True), 0.0, atol=1e-9)
+        # with a model 10 % light, 10 % of the inertial torques and 10 % of gravity are left
+        light = error(model_mass_ratio=0.9, compensate_inertia=True)
+        still = error(model_mass_ratio=0.9, compensate_inertia=False) - raw  # the gravity part alone
+        np.testing.assert_allclose(light - still, 0.1 * raw, atol=1e-9)
+
+    def test_the_gravity_models_error_is_an_offset_at_rest(self):
+        from tea_cosim.robot.dynamics import gravity_torque
+        from tea_cosim.robot.sensing import MODEL_MASS_RATIO
+
+        arm = Jaco2(sensing=ForceSensing(**EXACT), random_state=0)
+        q = arm.grasp_pose.q
+        expected = estimate_wrench(q, WRENCH, -(1 - MODEL_MASS_RATIO) * gravity_torque(q))
+        m = arm.track(np.zeros((30, 3)), wrench=WRENCH)["measured_wrench"]
+        np.testing.assert_allclose(m[-1], expected, atol=1e-6)
+        assert -0.9 < expected[1] - WRENCH[1] < -0.6  # -0.76 N in Fz at the default grasp, as documented
+
+    def test_bad_model_options(self):
+        with pytest.raises(InputError, match="Parameter `model_mass_ratio`: must be finite and > 0"):
+            ForceSensing(model_mass_ratio=0.0)
+        with pytest.raises(InputError, match="Parameter `compensate_inertia`: expected True or False"):
+            ForceSensing(compensate_inertia="no")
+        with pytest.raises(InputError, match="Parameter `gravity`"):
+            ForceSensing().unmodelled_torque(np.zeros(5), np.zeros(6))
+
+
+class TestStiffnessWithInertia:
+    """measure_stiffness with the links' inertial torques uncompensated in the estimate."""
+
+    def test_an_exact_sensor_still_measures_k_after_settling(self, plant):
+        from tea_cosim.cosim import CoSimulation
+        from tea_cosim.stiffness import measure_stiffness
+
+        sensing = ForceSensing(**EXACT, model_mass_ratio=1.0, compensate_inertia=False)
+        cosim = CoSimulation(plant=plant, arm=Jaco2(sensing=sensing))
+        for k in (30.0, 300.0):
+            m = measure_stiffness(cosim, {"branchStiffness": k}, random_state=0)
+            assert abs(m.relative_error) < 1e-3
+            # and the inertial force was there during the lift
+            d = m.record.data
+            lifting = (d["time"] > m.procedure.lift_start) & (d["time"] < m.procedure.lift_start + m.procedure.lift_time)
+            assert np.abs(d["measured_Fz"][lifting] - d["Fz"][lifting]).max() > 0.3
+
+    def test_default_noise_within_the_measurements_tested_tolerance(self, plant):
+        from tea_cosim.cosim import CoSimulation
+        from tea_cosim.stiffness import measure_branches
+
+        cosim = CoSimulation(plant=plant, arm=Jaco2(sensing=ForceSensing(compensate_inertia=False)))
+        res = measure_branches(cosim, np.geomspace(30.0, 1000.0, 15), random_state=2020)
+        err = res["relative_error"]
+        assert not res["failed"].any()
+        assert np.median(np.abs(err)) < 0.05 and abs(np.median(err)) < 0.03

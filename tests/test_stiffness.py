@@ -31,7 +31,7 @@ def cosim(plant):
 @pytest.fixture(scope="module")
 def ideal(plant):
     """The same arm with a perfect force sensor (no bias, no noise)."""
-    return CoSimulation(plant=plant, arm=Jaco2(sensing=ForceSensing(noise_std=0.0, bias_std=0.0)))
+    return CoSimulation(plant=plant, arm=Jaco2(sensing=ForceSensing(noise_std=0.0, bias_std=0.0, model_mass_ratio=1.0)))
 
 
 # ---------------------------------------------------------------------------------------------- accuracy
@@ -171,7 +171,7 @@ def test_a_lift_stopped_at_once_is_too_small_to_divide_by(cosim):
 
 
 def test_a_branch_too_soft_for_the_noise_gives_no_force_change(cosim):
-    with pytest.raises(StiffnessMeasurementError, match="force change -0.109 N .* is not positive") as info:
+    with pytest.raises(StiffnessMeasurementError, match="force change -0.118 N .* is not positive") as info:
         measure_stiffness(cosim, {"branchStiffness": 0.001}, random_state=0)
     assert info.value.reason == "no force change"
 

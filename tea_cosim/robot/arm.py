@@ -218,6 +218,7 @@ class Jaco2:
             compliance=self.compliance,
             filter_coefficient=self.sensing.filter_coefficient(self.dt_control),
             command_delay=self.command_delay,
+            sensing=self.sensing,
         )
         self.backend, self._compiled = self._choose_backend(backend)
         # Two state+output buffers used alternately: the state a call writes is read by the next call as is.
@@ -274,7 +275,7 @@ class Jaco2:
 
     @property
     def parameters(self):
-        """Copy of the step Function's parameter vector (see :data:`~.step.PARAMETER_LAYOUT`), shape (29,)."""
+        """Copy of the step Function's parameter vector (see :data:`~.step.PARAMETER_LAYOUT`), shape (31,)."""
         return self._parameters.copy()
 
     @property
@@ -312,11 +313,14 @@ class Jaco2:
         buf = self._buffers[self._flip]
         buf[:] = 0.0
         buf[_S["q"]] = q
-        buf[_S["measured_wrench"]] = estimate_wrench(q, np.zeros(3), bias)  # the filter starts settled
+        # at rest only the gravity model's error adds to the bias; the filter starts settled
+        gravity = gravity_torque(q)
+        residual = self.sensing.unmodelled_torque(gravity, np.zeros(N_JOINTS))
+        buf[_S["measured_wrench"]] = estimate_wrench(q, np.zeros(3), bias - residual)
         buf[_Y["measured_wrench"]] = buf[_S["measured_wrench"]]
         buf[_Y["joint_pose"]] = _pose_coordinates(q, self.grasp_pose)
         buf[_Y["displacement"]] = buf[_Y["joint_pose"]][[1, 2, 3]]
-        buf[_Y["torque"]] = gravity_torque(q)
+        buf[_Y["torque"]] = gravity
         self._time = 0.0
         self._state = ArmState(0.0, buf.copy())
         return self._state

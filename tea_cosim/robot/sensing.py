@@ -2,22 +2,49 @@
 
 The Jaco2 has a torque sensor in each actuator and estimates the end-effector wrench from them. The model: the
 leaf's reaction wrench on the hand, as a 6-D wrench at the grasp point in the base frame
-``w = (0, Fy, Fz, Mx, 0, 0)``, loads the joints with ``tau = J^T w`` (J the grasp frame's geometric Jacobian at the
-measured joint angles); the firmware removes the gravity model, so what is left of the sensors is
+``w = (0, Fy, Fz, Mx, 0, 0)``, loads the joints with ``J^T w`` (J the grasp frame's geometric Jacobian at the
+measured joint angles). The sensors measure what the joints transmit: the links' gravity ``g(q)``, their inertial
+torques ``M(q) qdd + C(q, qd) qd`` (:func:`~.dynamics.inertial_torque_expr`, the rigid links of
+:mod:`.dynamics`; the rotors are on the motor side of the sensors) and the wrench,
 
-    tau_meas = J^T w + b + n_k,        b ~ N(0, diag(bias_std^2)) drawn once per trial,
-                                       n_k ~ N(0, diag(noise_std^2)) drawn at each 100 Hz tick,
+    tau_sensor = g(q) + M(q) qdd + C(q, qd) qd - J^T w + b + n_k,
 
-and the estimate is ``w_hat = pinv(J^T) tau_meas`` (J is square and regular away from singularities, so
+with ``b ~ N(0, diag(bias_std^2))`` drawn once per trial and ``n_k ~ N(0, diag(noise_std^2))`` at each 100 Hz
+tick. The firmware subtracts its *model* of the links, whose masses and inertias are ``model_mass_ratio`` times
+the arm's (the model error): always its gravity ``r g(q)``, and, with ``compensate_inertia`` (the default), also
+its inertial torques ``r (M qdd + C qd)`` (with the true accelerations; a real firmware differentiates its
+encoders). What is left is read as the external torque,
+
+    tau_ext = J^T w - (1 - r) g(q) - (1 - c r) (M qdd + C qd) + b + n_k,      c = 1 if compensated else 0,
+
+and the estimate is ``w_hat = pinv(J^T) tau_ext`` (J is square and regular away from singularities, so
 ``pinv(J^T) = J^-T``), of which (Fy, Fz, Mx) are reported, optionally through a first-order low-pass filter of
-cut-off ``cutoff_hz``. The bias stands for the sensors' calibration offsets and the gravity model's error; the
-noise for the sensors' electrical noise and quantisation.
+cut-off ``cutoff_hz``.
 
-Noise levels are assumptions (Kinova publishes no torque-sensor accuracy): 0.05 N m noise and 0.1 N m bias (1 sigma)
-per joint, a 10 Hz filter. At the default grasp this gives a noise of about 0.2 N on Fy and Fz and 0.05 N m on Mx
-per tick before the filter (0.1 N and 0.03 N m after it), the order of the Jaco2's known coarse force resolution
-and comparable to the leaf forces' changes: this is why the stiffness measurement averages forces over about 1 s.
-A bias of 0.1 N m per joint shifts the estimate by a few tenths of a newton, constant over a trial.
+Sizes at the default grasp (measured in the tests, no noise, no filter): the stiffness measurement's 1 cm
+minimum-jerk lift in 0.5 s accelerates the hand at up to 0.3 m/s^2, and the links' inertial torques read as up to
+1.0 N in Fz and 0.2 N in Fy when not compensated (``compensate_inertia=False``, a quasi-static estimate);
+compensated with the default 3 % model error, 0.03 N is left. The residual gravity ``(1 - r) g(q)`` is a
+pose-dependent offset, -0.76 N in Fz at the default grasp, that changes by about 0.01 N over the lift. The
+stiffness measurement takes its force windows when the arm is still and uses force differences, so neither
+changes its k beyond its noise (tested with inertia compensated and not).
+
+Values (all *assumptions*: Kinova publishes no torque-sensor accuracy, and the firmware's model is not public):
+
+- ``noise_std`` :data:`TORQUE_NOISE_STD_NM` = 0.05 N m per joint and tick (1 sigma): the sensors' electrical
+  noise and quantisation. No source: Kinova gives no noise figure for the Jaco2's torque sensors, so this is an
+  assumption, chosen as 0.06 % to 0.25 % of the joints' torque limits (20 to 80 N m); it gives a noise of about
+  0.2 N on Fy and Fz per tick at the default grasp before the filter (0.1 N after it), comparable to the leaf
+  forces' changes: this is why the stiffness measurement averages forces over about 1 s. The sensitivity study
+  (:mod:`tea_cosim.sweep`) scales it up to 10 times (0.5 N m per joint) to show what a noisier sensor changes.
+- ``bias_std`` :data:`TORQUE_BIAS_STD_NM` = 0.1 N m per joint (1 sigma, drawn per trial): calibration offsets;
+  a few tenths of a newton on the estimate, constant over a trial.
+- ``model_mass_ratio`` :data:`MODEL_MASS_RATIO` = 0.97: the firmware's link model is 3 % lighter than the arm
+  (the CAD masses miss cables and fasteners); this leaves 3 % of the gravity torques in the estimate.
+- ``compensate_inertia`` True: the firmware subtracts its dynamic model, not only gravity. With False the hand's
+  acceleration during the lift counts towards the stiffness measurement's force limit, which then trips up to
+  about 0.9 N early.
+- ``cutoff_hz`` :data:`FORCE_FILTER_CUTOFF_HZ` = 10 Hz, first order.
 
 Random draws come from an explicit :class:`numpy.random.Generator`, so a trial is reproducible from its seed.
 """
@@ -36,9 +63,11 @@ __all__ = [
     "TORQUE_NOISE_STD_NM",
     "TORQUE_BIAS_STD_NM",
     "FORCE_FILTER_CUTOFF_HZ",
+    "MODEL_MASS_RATIO",
     "ForceSensing",
     "as_generator",
     "wrench6",
+    "unmodelled_torque_expr",
     "estimate_wrench_expr",
     "estimate_wrench",
 ]
@@ -46,6 +75,7 @@ __all__ = [
 TORQUE_NOISE_STD_NM = 0.05
 TORQUE_BIAS_STD_NM = 0.1
 FORCE_FILTER_CUTOFF_HZ = 10.0
+MODEL_MASS_RATIO = 0.97
 _PLANT_AXES = (1, 2, 3)  # Fy, Fz, Mx within (Fx, Fy, Fz, Mx, My, Mz)
 
 
@@ -84,6 +114,12 @@ class ForceSensing:
         Standard deviation of the per-trial torque bias (N m).
     cutoff_hz : float or None
         Cut-off of the first-order low-pass filter on the estimate; ``None`` for no filter.
+    model_mass_ratio : float
+        The firmware model's link masses and inertias relative to the arm's (> 0); 1 is a perfect model, and
+        ``1 - model_mass_ratio`` of the gravity (and of uncompensated inertial) torques stays in the estimate.
+    compensate_inertia : bool
+        Whether the estimate also subtracts the model's inertial torques ``r (M qdd + C qd)`` (default True);
+        with False only gravity is subtracted, and the links' inertial torques read as force.
 
     Examples
     --------
@@ -97,6 +133,8 @@ class ForceSensing:
     noise_std: object = TORQUE_NOISE_STD_NM
     bias_std: object = TORQUE_BIAS_STD_NM
     cutoff_hz: object = FORCE_FILTER_CUTOFF_HZ
+    model_mass_ratio: float = MODEL_MASS_RATIO
+    compensate_inertia: bool = True
 
     def __post_init__(self):
         for name in ("noise_std", "bias_std"):
@@ -107,6 +145,34 @@ class ForceSensing:
             object.__setattr__(self, name, v)
         if self.cutoff_hz is not None:
             object.__setattr__(self, "cutoff_hz", check_positive(self.cutoff_hz, "cutoff_hz"))
+        object.__setattr__(self, "model_mass_ratio", check_positive(self.model_mass_ratio, "model_mass_ratio"))
+        if not isinstance(self.compensate_inertia, (bool, np.bool_)):
+            raise InputError(f"Parameter `compensate_inertia`: expected True or False, got {self.compensate_inertia!r}")
+        object.__setattr__(self, "compensate_inertia", bool(self.compensate_inertia))
+
+    @property
+    def inertia_weight(self):
+        """Share of the inertial torques left in the estimate, ``1 - r`` compensated, else 1."""
+        return 1.0 - self.model_mass_ratio if self.compensate_inertia else 1.0
+
+    def unmodelled_torque(self, gravity, inertial):
+        """Torques (N m) the firmware's model leaves in the external-torque estimate, shape (6,).
+
+        Parameters
+        ----------
+        gravity : array_like, shape (6,)
+            The links' gravity torques ``g(q)`` (N m).
+        inertial : array_like, shape (6,)
+            Their inertial torques ``M(q) qdd + C(q, qd) qd`` (N m).
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``(1 - r) g + w_i (M qdd + C qd)``, with ``w_i`` :attr:`inertia_weight`.
+        """
+        g = as_finite_array(gravity, "gravity", shape=(N_JOINTS,))
+        i = as_finite_array(inertial, "inertial", shape=(N_JOINTS,))
+        return unmodelled_torque_expr(g, i, 1.0 - self.model_mass_ratio, self.inertia_weight)
 
     def filter_coefficient(self, dt):
         """Smoothing factor ``alpha`` of ``y += alpha (x - y)`` at sampling period ``dt`` (s); 1 without filter."""
@@ -133,6 +199,27 @@ def wrench6(wrench):
     return out
 
 
+def unmodelled_torque_expr(gravity, inertial, gravity_weight, inertia_weight):
+    """What the firmware's link model leaves of the links' own torques, symbolic or numeric, shape (6,).
+
+    Parameters
+    ----------
+    gravity : casadi column or numpy.ndarray, shape (6,)
+        Gravity torques of the links (N m).
+    inertial : casadi column or numpy.ndarray, shape (6,)
+        Their inertial torques ``M qdd + C qd`` (N m).
+    gravity_weight : casadi scalar or float
+        ``1 - model_mass_ratio``.
+    inertia_weight : casadi scalar or float
+        :attr:`ForceSensing.inertia_weight`.
+
+    Returns
+    -------
+    casadi column or numpy.ndarray, shape (6,)
+    """
+    return gravity_weight * gravity + inertia_weight * inertial
+
+
 def estimate_wrench_expr(J, wrench, torque_error):
     """Estimated (Fy, Fz, Mx), shape (3,), from the joint torques (symbolic).
 
@@ -143,7 +230,8 @@ def estimate_wrench_expr(J, wrench, torque_error):
     wrench : casadi column, shape (3,)
         True (Fy, Fz, Mx) on the hand.
     torque_error : casadi column, shape (6,)
-        Bias plus noise of the torque sensors (N m).
+        Bias plus noise of the torque sensors minus the unmodelled link torques (:func:`unmodelled_torque_expr`)
+        (N m).
 
     Returns
     -------
@@ -164,7 +252,8 @@ def estimate_wrench(q, wrench, torque_error=None):
     wrench : array_like, shape (3,)
         True (Fy N, Fz N, Mx N m).
     torque_error : array_like, shape (6,), optional
-        Torque-sensor error (N m); zero by default.
+        Error of the external-torque estimate (N m): sensor bias and noise minus the unmodelled link torques
+        (:meth:`ForceSensing.unmodelled_torque`); zero by default.
 
     Returns
     -------

@@ -81,8 +81,9 @@ def servo_period_expr(q, qd, u, dt, time_constant, load_torque, inertia, substep
     Returns
     -------
     dict of casadi columns
-        ``q`` (6,), ``qd`` (6,), ``torque`` (6,) the motor torques of the last sub-step, ``torque_saturated``
-        (scalar, 1 if a torque limit was active in any sub-step, else 0).
+        ``q`` (6,), ``qd`` (6,), ``torque`` (6,) the motor torques of the last sub-step, ``acceleration`` (6,) the
+        joint accelerations of the first sub-step (rad/s^2, those at the start of the period, where the torque
+        sensors are read), ``torque_saturated`` (scalar, 1 if a torque limit was active in any sub-step, else 0).
     """
     h = dt / substeps
     vmax = ca.DM(VELOCITY_LIMITS_RAD_S)
@@ -95,9 +96,11 @@ def servo_period_expr(q, qd, u, dt, time_constant, load_torque, inertia, substep
     a_hi = (tmax - load_torque) / inertia
     saturated = 0
     torque = load_torque
+    first = None
     for _ in range(substeps):
         a_free = (u + (qd - u) * decay - qd) / h
         a = ca.fmin(ca.fmax(a_free, a_lo), a_hi)
+        first = a if first is None else first
         saturated = ca.fmax(saturated, ca.mmax(ca.fabs(a - a_free) > 1e-12))
         qd_new = ca.fmin(ca.fmax(qd + a * h, -vmax), vmax)
         q_new = q + 0.5 * h * (qd + qd_new)
@@ -111,4 +114,4 @@ def servo_period_expr(q, qd, u, dt, time_constant, load_torque, inertia, substep
             q_list[j] = ca.fmin(ca.fmax(q_list[j], lo), hi)
         q, qd = ca.vertcat(*q_list), ca.vertcat(*qd_list)
         torque = inertia * a + load_torque
-    return {"q": q, "qd": qd, "torque": torque, "torque_saturated": saturated}
+    return {"q": q, "qd": qd, "torque": torque, "acceleration": first, "torque_saturated": saturated}

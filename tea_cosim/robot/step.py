@@ -12,7 +12,9 @@ Order of events in the period starting at t_k (state at t_k, inputs held over th
 2. the servo follows the command computed one tick earlier (one sample of delay, ``command_delay = 1``; with 0
    the new command acts at once), with gravity, inertia and the wrench's joint torques at q_k
    (:func:`~.servo.servo_period_expr`);
-3. the torque sensors see the wrench at q_k (:func:`~.sensing.estimate_wrench_expr`); the estimate is filtered;
+3. the torque sensors see the wrench and the links' gravity and inertial torques at q_k, qd_k and the servo's
+   acceleration at t_k (:func:`~.dynamics.inertial_torque_expr`); the estimate subtracts the firmware's model of
+   them (:func:`~.sensing.unmodelled_torque_expr`, :func:`~.sensing.estimate_wrench_expr`) and is filtered;
 4. the hand deflects under the wrench (:mod:`.compliance`); outputs are the pose and velocity at t_{k+1}.
 
 Layouts (all flat vectors; see :data:`STATE_LAYOUT`, :data:`INPUT_LAYOUT`, :data:`PARAMETER_LAYOUT`,
@@ -26,7 +28,7 @@ import numpy as np
 
 from .compliance import HandCompliance
 from .controller import orientation_error_expr, tracking_command_expr
-from .dynamics import gravity_torque_expr, inertia_diagonal_expr
+from .dynamics import gravity_torque_expr, inertia_diagonal_expr, inertial_torque_expr
 from .kinematics import (
     GRASP_OFFSET_M,
     N_JOINTS,
@@ -36,7 +38,7 @@ from .kinematics import (
     grasp_transform,
     rotation_x,
 )
-from .sensing import estimate_wrench_expr, wrench6
+from .sensing import ForceSensing, estimate_wrench_expr, unmodelled_torque_expr, wrench6
 from .servo import servo_period_expr
 
 __all__ = [
@@ -77,6 +79,8 @@ PARAMETER_LAYOUT = (
     ("stiffness", 3),  # (k_y, k_z, k_rot)
     ("filter_coefficient", 1),
     ("torque_bias", 6),
+    ("gravity_model_error", 1),  # 1 - model_mass_ratio: the share of gravity left in the estimate
+    ("inertia_model_error", 1),  # the share of the inertial torques left in it (ForceSensing.inertia_weight)
 )
 OUTPUT_LAYOUT = (
     ("displacement", 3),  # (y, z, theta_x) of the hand relative to the grasp pose, deflection included
@@ -170,7 +174,7 @@ def build_step_function(dt=0.01, substeps=10, grasp_offset=GRASP_OFFSET_M):
     Returns
     -------
     casadi.Function
-        ``robot_step(state[24], inputs[15], params[29]) -> (state_next[24], outputs[29])``.
+        ``robot_step(state[24], inputs[15], params[31]) -> (state_next[24], outputs[29])``.
 
     Examples
     --------
@@ -197,6 +201,8 @@ def build_step_function(dt=0.01, substeps=10, grasp_offset=GRASP_OFFSET_M):
         "pose", [qs, qd_s, pg_s, Rg_s], [coords, ca.jtimes(plant_coords, qs, qd_s)]
     )
     loads = ca.Function("loads", [qs], [gravity_torque_expr(qs), inertia_diagonal_expr(qs)])
+    qdd_s = ca.SX.sym("qdd", N_JOINTS)
+    links = ca.Function("inertial", [qs, qd_s, qdd_s], [inertial_torque_expr(qs, qd_s, qdd_s)])
 
     # 1. controller at q_k
     q, qd = S["q"], S["qd"]
@@ -218,7 +224,9 @@ def build_step_function(dt=0.01, substeps=10, grasp_offset=GRASP_OFFSET_M):
     load = gravity - ca.mtimes(J.T, wrench6(w))
     servo = servo_period_expr(q, qd, applied, dt, Q["servo_time_constant"], load, inertia, substeps)
     # 3. sensing
-    w_hat = estimate_wrench_expr(J, w, Q["torque_bias"] + U["torque_noise"])
+    unmodelled = unmodelled_torque_expr(gravity, links(q, qd, servo["acceleration"]), Q["gravity_model_error"],
+                                        Q["inertia_model_error"])
+    w_hat = estimate_wrench_expr(J, w, Q["torque_bias"] + U["torque_noise"] - unmodelled)
     alpha = Q["filter_coefficient"]
     measured = S["measured_wrench"] + alpha * (w_hat - S["measured_wrench"])
     # 4. compliance and outputs at t_{k+1}
@@ -238,8 +246,8 @@ def build_step_function(dt=0.01, substeps=10, grasp_offset=GRASP_OFFSET_M):
 
 
 def step_parameters(grasp_position, grasp_rotation, gains, servo_time_constant, compliance=None,
-                       filter_coefficient=1.0, torque_bias=None, command_delay=True):
-    """Parameter vector of :func:`build_step_function` (see :data:`PARAMETER_LAYOUT`), shape (29,).
+                       filter_coefficient=1.0, torque_bias=None, command_delay=True, sensing=None):
+    """Parameter vector of :func:`build_step_function` (see :data:`PARAMETER_LAYOUT`), shape (31,).
 
     Parameters
     ----------
@@ -261,12 +269,17 @@ def step_parameters(grasp_position, grasp_rotation, gains, servo_time_constant, 
         Joint torque-sensor bias (N m); zero by default.
     command_delay : bool
         True: the servo applies the command computed one period earlier; False: the new command at once.
+    sensing : tea_cosim.robot.sensing.ForceSensing, optional
+        Supplies the firmware model's errors (``model_mass_ratio``, ``compensate_inertia``); default
+        ``ForceSensing()``. Its noise, bias and filter are not read here (see ``filter_coefficient`` and
+        ``torque_bias``).
 
     Returns
     -------
-    numpy.ndarray, shape (29,)
+    numpy.ndarray, shape (31,)
     """
     compliance = HandCompliance() if compliance is None else compliance
+    sensing = ForceSensing() if sensing is None else sensing
     return pack(
         PARAMETER_LAYOUT,
         {
@@ -281,5 +294,7 @@ def step_parameters(grasp_position, grasp_rotation, gains, servo_time_constant, 
             "stiffness": compliance.stiffness,
             "filter_coefficient": filter_coefficient,
             "torque_bias": np.zeros(N_JOINTS) if torque_bias is None else torque_bias,
+            "gravity_model_error": 1.0 - sensing.model_mass_ratio,
+            "inertia_model_error": sensing.inertia_weight,
         },
     )
