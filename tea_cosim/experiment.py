@@ -379,8 +379,13 @@ def _leaf_trials(model, strategies, population, setup, seed, index, keep_records
     return result
 
 
-def _run_chunk(model, strategies, population, setup, seed, indices):
-    """One Dask task: the rows of a chunk of leaves (runs in a worker, reusing its cached co-simulation)."""
+def _run_chunk(context, indices):
+    """One Dask task: the rows of a chunk of leaves (runs in a worker, reusing its cached co-simulation).
+
+    ``context`` is ``(model, strategies, population, setup, seed)``, scattered to every worker once per run, so a
+    task carries only its leaf indices.
+    """
+    model, strategies, population, setup, seed = context
     rows = []
     for i in indices:
         rows.extend(_leaf_trials(model, strategies, population, setup, seed, i).rows)
@@ -444,7 +449,7 @@ def run_trials(model, n_leaves, strategies=PAPER_STRATEGIES, population=None, se
     progress : bool
         Show a tqdm progress bar (leaves done).
     chunk_size : int, optional
-        Leaves per Dask task; by default about four tasks per worker.
+        Leaves per Dask task; by default about 16 tasks per worker.
     **options
         The fields of a :class:`TrialSetup` instead of ``setup`` (``step=``, ``sensing=``, ``procedure=``,
         ``stop=``, ``fmu_path=``).
@@ -520,19 +525,26 @@ def run_trials(model, n_leaves, strategies=PAPER_STRATEGIES, population=None, se
     return table
 
 
+# Dask tasks per worker when ``chunk_size`` is not given. A leaf takes about 50 ms and a task's round trip a few
+# ms, so ~16 tasks of some 0.3 s each per worker keep the overhead near 1 % while the last task, the one the other
+# worker may wait for at the end, is short: with 4 tasks per worker, one worker sat idle for 2.2 s of a 13 s run
+# of 250 leaves when the other shared its core with another process.
+_TASKS_PER_WORKER = 16
+
+
 def _run_on_dask(client, model, strategies, population, setup, seed, n_leaves, chunk_size, bar):
     from distributed import as_completed
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     if chunk_size is None:
-        # about four tasks per worker: enough to balance uneven trials, few enough to keep overhead small
-        chunk_size = max(1, math.ceil(n_leaves / (4 * n_workers)))
+        chunk_size = max(1, math.ceil(n_leaves / (_TASKS_PER_WORKER * n_workers)))
     chunks = [list(range(a, min(a + chunk_size, n_leaves))) for a in range(0, n_leaves, chunk_size)]
-    # sent once per worker, not with every task; a fresh key per run, so that releasing it after one run cannot
-    # race with the next run's scatter of the same model
-    model_future = client.scatter(model, broadcast=True, hash=False)
-    futures = [client.submit(_run_chunk, model_future, strategies, population, setup, seed, c, pure=False)
-               for c in chunks]
+    # The model and the run's settings go to every worker once, not with every task; a fresh key per run, so
+    # that releasing it after one run cannot race with the next run's scatter of the same objects.
+    # (a list of one: scattering the tuple itself would send its items as separate futures)
+    [context] = client.scatter([(model, strategies, population, setup, seed)], broadcast=True, hash=False)
+    # earlier chunks first (priority): the order of work follows the table's
+    futures = [client.submit(_run_chunk, context, c, pure=False, priority=-j) for j, c in enumerate(chunks)]
     size = {f.key: len(c) for f, c in zip(futures, chunks)}
     results = {}
     try:
@@ -543,7 +555,7 @@ def _run_on_dask(client, model, strategies, population, setup, seed, n_leaves, c
         for fut in futures:
             if not fut.done():
                 fut.cancel()
-        model_future.release()
+        context.release()
     rows = []
     for fut in futures:  # chunk order: the table does not depend on which chunk finished first
         rows.extend(results[fut.key])
