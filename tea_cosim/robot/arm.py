@@ -18,9 +18,10 @@ Timing: the reference, its velocity and the wrench passed to :meth:`Jaco2.step` 
 (held over it); the returned state is at its end.
 
 The period is one CasADi Function (:mod:`.step`) compiled to C and called through ctypes (:mod:`.codegen`):
-about 8 us per 10 ms step including the Python around it (the C itself takes ~2.5 us), against ~80 us through
-CasADi's own evaluator (``backend="casadi"``, used when no C compiler is available). An arm pickles (for
-parallel workers): it is rebuilt from its parameters and continues where it was.
+about 8 us per 10 ms step including the Python around it (the C itself takes ~4 us, 1.2 us of it for the links'
+inertial torques that the torque sensors see), against ~110 us through CasADi's own evaluator (``backend="casadi"``,
+used when no C compiler is available). An arm pickles (for parallel workers): it is rebuilt from its parameters and
+continues where it was.
 """
 
 import functools
@@ -158,7 +159,7 @@ class Jaco2:
         One sample of delay between a command's computation and its action (default True, as designed for).
     backend : {"auto", "compiled", "casadi"}
         ``"compiled"``: generated C through ctypes (needs a C compiler, compiled once and cached on disk);
-        ``"casadi"``: CasADi's evaluator (~80 us a step); ``"auto"``: compiled when a compiler is found.
+        ``"casadi"``: CasADi's evaluator (~110 us a step); ``"auto"``: compiled when a compiler is found.
     random_state : numpy.random.Generator or int, optional
         If given, :meth:`reset` is called with it.
 

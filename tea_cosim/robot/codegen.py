@@ -1,7 +1,7 @@
 """Generate C for a CasADi Function, compile it once, and call it through ctypes without copies.
 
 Calling a CasADi Function from Python costs ~30 us, mostly argument conversion; the compiled robot step itself
-takes ~2 us. :class:`CompiledFunction` calls the generated C entry point directly on numpy buffers whose pointers
+takes ~4 us. :class:`CompiledFunction` calls the generated C entry point directly on numpy buffers whose pointers
 are prepared once, so a call costs about a microsecond.
 
 The shared library is cached on disk, keyed by a hash of the generated source and the compiler command, in
