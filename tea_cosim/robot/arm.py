@@ -18,9 +18,10 @@ Timing: the reference, its velocity and the wrench passed to :meth:`Jaco2.step` 
 (held over it); the returned state is at its end.
 
 The period is one CasADi Function (:mod:`.step`) compiled to C and called through ctypes (:mod:`.codegen`):
-about 8 us per 10 ms step including the Python around it (the C itself takes ~2.5 us), against ~80 us through
-CasADi's own evaluator (``backend="casadi"``, used when no C compiler is available). An arm pickles (for
-parallel workers): it is rebuilt from its parameters and continues where it was.
+about 8 us per 10 ms step including the Python around it (the C itself takes ~4 us, 1.2 us of it for the links'
+inertial torques that the torque sensors see), against ~110 us through CasADi's own evaluator (``backend="casadi"``,
+used when no C compiler is available). An arm pickles (for parallel workers): it is rebuilt from its parameters and
+continues where it was.
 """
 
 import functools
@@ -158,7 +159,7 @@ class Jaco2:
         One sample of delay between a command's computation and its action (default True, as designed for).
     backend : {"auto", "compiled", "casadi"}
         ``"compiled"``: generated C through ctypes (needs a C compiler, compiled once and cached on disk);
-        ``"casadi"``: CasADi's evaluator (~80 us a step); ``"auto"``: compiled when a compiler is found.
+        ``"casadi"``: CasADi's evaluator (~110 us a step); ``"auto"``: compiled when a compiler is found.
     random_state : numpy.random.Generator or int, optional
         If given, :meth:`reset` is called with it.
 
@@ -218,6 +219,7 @@ class Jaco2:
             compliance=self.compliance,
             filter_coefficient=self.sensing.filter_coefficient(self.dt_control),
             command_delay=self.command_delay,
+            sensing=self.sensing,
         )
         self.backend, self._compiled = self._choose_backend(backend)
         # Two state+output buffers used alternately: the state a call writes is read by the next call as is.
@@ -274,7 +276,7 @@ class Jaco2:
 
     @property
     def parameters(self):
-        """Copy of the step Function's parameter vector (see :data:`~.step.PARAMETER_LAYOUT`), shape (29,)."""
+        """Copy of the step Function's parameter vector (see :data:`~.step.PARAMETER_LAYOUT`), shape (31,)."""
         return self._parameters.copy()
 
     @property
@@ -312,11 +314,14 @@ class Jaco2:
         buf = self._buffers[self._flip]
         buf[:] = 0.0
         buf[_S["q"]] = q
-        buf[_S["measured_wrench"]] = estimate_wrench(q, np.zeros(3), bias)  # the filter starts settled
+        # at rest only the gravity model's error adds to the bias; the filter starts settled
+        gravity = gravity_torque(q)
+        residual = self.sensing.unmodelled_torque(gravity, np.zeros(N_JOINTS))
+        buf[_S["measured_wrench"]] = estimate_wrench(q, np.zeros(3), bias - residual)
         buf[_Y["measured_wrench"]] = buf[_S["measured_wrench"]]
         buf[_Y["joint_pose"]] = _pose_coordinates(q, self.grasp_pose)
         buf[_Y["displacement"]] = buf[_Y["joint_pose"]][[1, 2, 3]]
-        buf[_Y["torque"]] = gravity_torque(q)
+        buf[_Y["torque"]] = gravity
         self._time = 0.0
         self._state = ArmState(0.0, buf.copy())
         return self._state
