@@ -53,6 +53,10 @@ __all__ = [
     "combine",
     "mean_combination",
     "blend",
+    "PRODUCTS",
+    "trajectory_product",
+    "step_product",
+    "combined_trajectory",
     "shift_to_origin",
     "pad_to_length",
     "ContextualProMP",
@@ -850,6 +854,147 @@ def blend(primitives, activation_functions, motion_time=None):
     means = np.stack([p.mean_trajectory(T) for p in primitives])
     covs = np.stack([p.step_covariances(T) for p in primitives])
     return _gaussian_product(means, covs, alpha.T)
+
+
+#: How the product of activated primitives can be taken (:func:`combined_trajectory`): over the basis weights
+#: (:func:`combine`, the default), over whole trajectories with a small observation noise
+#: (:func:`trajectory_product`), or step by step (:func:`step_product`, the ProMP literature's blending).
+PRODUCTS = ("weight", "trajectory", "per_step")
+
+
+def _relative_noise(primitives, T, noise_var):
+    """Per-DoF observation noise ``noise_var * s_d``, ``s_d`` the mean step variance of DoF d (shape (D,))."""
+    var = np.stack([np.diagonal(p.step_covariances(T), axis1=1, axis2=2) for p in primitives])  # (N, T, D)
+    return noise_var * np.maximum(var.mean(axis=(0, 1)), _VARIANCE_FLOOR)
+
+
+def trajectory_product(primitives, activations, motion_time=None, noise_var=1e-4):
+    """Product of activated trajectory distributions, ``prod_i N(Psi mu_i, Psi Sigma_i Psi^T + R)^alpha_i``.
+
+    The literal reading of eqs. (11)-(13) over whole trajectories. Without noise the trajectory covariances are
+    singular when ``T > M`` (see :func:`combine`); a small observation noise ``R`` makes them invertible. ``R``
+    is diagonal with DoF ``d``'s entries ``noise_var * s_d``, ``s_d`` the mean over steps and primitives of that
+    DoF's variance, so that it does not depend on the DoF's unit. As ``noise_var -> 0`` the mean tends to the
+    weight-space product's.
+
+    Parameters
+    ----------
+    primitives : sequence of ProMP, length N
+        Same basis, as for :func:`combine`.
+    activations : array_like, shape (N,)
+        In ``[0, 1]``, summing to 1.
+    motion_time : int, optional
+        Steps ``T`` to render at; default the primitives' common motion time.
+    noise_var : float, optional
+        Relative observation noise, ``> 0``.
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (T, D)
+    cov : numpy.ndarray, shape (T*D, T*D)
+        DoF-major ordering (entry ``d*T + t``), as :meth:`ProMP.trajectory_distribution`.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 1, 20)[:, None]
+    >>> low = ProMP.fit(np.stack([t, 1.1 * t]), n_basis=5)
+    >>> high = ProMP.fit(np.stack([3 * t, 3.3 * t]), n_basis=5)
+    >>> mean, cov = trajectory_product([low, high], [0.5, 0.5], motion_time=12)
+    >>> mean.shape, cov.shape
+    ((12, 1), (12, 12))
+    """
+    _check_compatible(primitives)
+    a = _check_activations(activations, len(primitives))
+    noise_var = check_positive(noise_var, "noise_var")
+    T = _result_motion_time(primitives, motion_time)
+    D = primitives[0].n_dofs
+    noise = np.repeat(_relative_noise(primitives, T, noise_var), T)  # DoF-major, (T*D,)
+    means, covs = [], []
+    for p in primitives:
+        psi = p.basis(T)  # (T*D, D*M): two products are much faster here than the einsum of trajectory_distribution
+        means.append(psi @ p.weight_mean)
+        covs.append(_symmetrize(psi @ p.weight_cov @ psi.T) + np.diag(noise))
+    m, c = _gaussian_product(np.stack(means), np.stack(covs), a)
+    return m.reshape(D, T).T, c
+
+
+def step_product(primitives, activations, motion_time=None):
+    """Product of activated distributions taken at each step separately (the ProMP literature's blending).
+
+    At every step ``t``, ``prod_i N(Psi_t mu_i, Psi_t Sigma_i Psi_t^T)^alpha_i`` over the ``D`` DoFs, with
+    activations constant in time: :func:`blend` with every row equal to ``activations``. The steps are
+    combined independently, so the correlation between steps is not kept.
+
+    Parameters
+    ----------
+    primitives : sequence of ProMP, length N
+        Same basis, as for :func:`combine`.
+    activations : array_like, shape (N,)
+        In ``[0, 1]``, summing to 1.
+    motion_time : int, optional
+        Steps ``T``; default the primitives' common motion time.
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (T, D)
+    cov : numpy.ndarray, shape (T, D, D)
+        Covariance between the DoFs at each step.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 1, 20)[:, None]
+    >>> low = ProMP.fit(np.stack([t, 1.1 * t]), n_basis=5)
+    >>> high = ProMP.fit(np.stack([3 * t, 3.3 * t]), n_basis=5)
+    >>> step_product([low, high], [0.5, 0.5])[0].shape
+    (20, 1)
+    """
+    _check_compatible(primitives)
+    a = _check_activations(activations, len(primitives))
+    T = _result_motion_time(primitives, motion_time)
+    return blend(primitives, np.tile(a, (T, 1)))
+
+
+def combined_trajectory(primitives, activations, motion_time=None, product="weight", noise_var=1e-4):
+    """Mean and per-step covariances of the activated product, taken as ``product`` says.
+
+    Parameters
+    ----------
+    primitives : sequence of ProMP, length N
+        Same basis, as for :func:`combine`.
+    activations : array_like, shape (N,)
+        In ``[0, 1]``, summing to 1.
+    motion_time : int, optional
+        Steps ``T``; default the primitives' common motion time.
+    product : {"weight", "trajectory", "per_step"}
+        :func:`combine` rendered at ``T``, :func:`trajectory_product` or :func:`step_product`
+        (:data:`PRODUCTS`).
+    noise_var : float, optional
+        Relative observation noise of the trajectory product (unused by the other two).
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (T, D)
+    step_cov : numpy.ndarray, shape (T, D, D)
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 1, 20)[:, None]
+    >>> low = ProMP.fit(np.stack([t, 1.1 * t]), n_basis=5)
+    >>> high = ProMP.fit(np.stack([3 * t, 3.3 * t]), n_basis=5)
+    >>> [combined_trajectory([low, high], [0.5, 0.5], 10, p)[1].shape for p in PRODUCTS]
+    [(10, 1, 1), (10, 1, 1), (10, 1, 1)]
+    """
+    if product == "weight":
+        p = combine(primitives, activations, motion_time)
+        return p.mean_trajectory(), p.step_covariances()
+    if product == "trajectory":
+        mean, cov = trajectory_product(primitives, activations, motion_time, noise_var)
+        T, D = mean.shape
+        blocks = cov.reshape(D, T, D, T)
+        return mean, np.einsum("dtet->tde", blocks)
+    if product == "per_step":
+        return step_product(primitives, activations, motion_time)
+    raise InputError(f"Parameter `product`: expected one of {list(PRODUCTS)}, got {product!r}")
 
 
 # ----------------------------------------------------------------------------------------------- preparation
