@@ -243,8 +243,8 @@ def strategies_for(settings=DEFAULT_SETTINGS):
 CV_GRID = {"n_basis": (8, 12, 16), "width_scale": (0.5, 1.0, 2.0), "ridge": (1e-6, 1e-1),
            "cov_regularizer": (1e-4, 1e-3, 1e-2, 1e-1, 1.0), "covariance": COVARIANCES, "product": PRODUCTS}
 #: A small grid for the fast mode.
-CV_GRID_FAST = {"n_basis": (8, 12), "width_scale": (1.0,), "ridge": (1e-6,), "cov_regularizer": (1e-3, 1e-1),
-                "covariance": COVARIANCES, "product": PRODUCTS}
+CV_GRID_FAST = {"n_basis": (8, 12), "cov_regularizer": (1e-3, 1e-1), "covariance": ("full", "diagonal"),
+                "product": PRODUCTS}
 
 
 def settings_grid(grid, base=DEFAULT_SETTINGS):

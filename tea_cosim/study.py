@@ -10,7 +10,6 @@ finished, so an interrupted or failed run leaves the previous results intact (an
 """
 
 import base64
-import html
 import json
 import os
 import shutil
@@ -36,6 +35,8 @@ FAST_PARAMETERS = {
     "04_plucking_experiment.ipynb": {"n_monte_carlo": 60, "n_workers": 0, "sensitivity_leaves": 6,
                                      "sensitivity_levels": {"sensor_noise": [0.0, 3.0], "grip_force": [6.0, 16.0],
                                                             "teacher_variability": [2.0], "step": [0.02]}},
+    "06_claims.ipynb": {"n_teachings": 4, "n_leaves": 6, "n_low": 5, "n_high": 5, "n_heldout": 3, "n_workers": 0,
+                        "cv_seeds": [0], "cv_grid": "fast", "grid_teachings": 2},
 }
 
 #: Benchmarks the study runs (quick ones; ``benchmarks/bench_experiment.py`` is run by ``make bench``).
@@ -78,8 +79,10 @@ def _execute(path, out_dir, params):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".ipynb", dir=out_dir)
     os.close(fd)
     try:
+        # progress: a bar of the notebook's cells, and the cells' own bars (their stderr) as they run
         papermill.execute_notebook(str(path), tmp, parameters=params, kernel_name="python3",
-                                   progress_bar=False, cwd=str(path.parent))
+                                   progress_bar={"desc": path.name, "leave": False}, stderr_file=sys.stderr,
+                                   cwd=str(path.parent))
     except Exception as exc:
         os.unlink(tmp)
         raise TeaCosimError(f"notebook {path.name} failed: {exc}") from exc
@@ -185,36 +188,6 @@ def summary_table(summary):
     return lines
 
 
-def _index_html(summary, entries):
-    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>tea_cosim study</title>",
-             "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}img{max-width:320px;margin:4px;"
-             "border:1px solid #ccc}pre{background:#f4f4f4;padding:8px}</style></head><body>",
-             "<h1>tea_cosim: plucking study results</h1>",
-             "<p>Every number and figure here is <b>simulated</b>: a Modelica leaf model, simulated teachers and a "
-             "simulated leaf population. The paper's numbers are shown beside ours where the text gives them.</p>",
-             "<h2>Headline numbers</h2><pre>" + html.escape("\n".join(summary_table(summary))) + "</pre>",
-             "<p><a href='summary.json'>summary.json</a></p>",
-             "<p id='figure-status'>loading figures...</p>"]
-    for name, page, figures in entries:
-        parts.append(f"<h2>{html.escape(name)}</h2><p><a href='{html.escape(page)}'>notebook (HTML)</a> · "
-                     f"<a href='{html.escape(name)}'>executed notebook</a></p><div>")
-        for png, svg in figures:
-            link = svg if svg else png
-            parts.append(f"<a href='{html.escape(link)}'><img src='{html.escape(png)}' alt='{html.escape(png)}'></a>")
-        parts.append("</div>")
-    # tells the reader (and the page test) whether every figure could be shown
-    parts.append(
-        "<script>window.addEventListener('load', function () {"
-        "var imgs = Array.from(document.images);"
-        "var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;"
-        "document.body.dataset.figuresTotal = imgs.length; document.body.dataset.figuresLoaded = ok;"
-        "document.getElementById('figure-status').textContent = ok + ' of ' + imgs.length + ' figures loaded';"
-        "});</script>"
-    )
-    parts.append("</body></html>")
-    return "\n".join(parts)
-
-
 def _parameters_for(path, fast, overrides):
     """The fast parameters (if asked) and the overrides that this notebook declares in its parameters cell."""
     import papermill
@@ -306,8 +279,10 @@ def _run_into(out_dir, final_dir, fast, notebooks, benchmarks, log, parameters):
             if script.exists():
                 summary["benchmarks"][name[:-3]] = _run_benchmark(script, log)
     summary["seconds"] = round(time.perf_counter() - start_all, 1)
+    from .report import write_report
+
+    write_report(out_dir, summary, entries)  # sets summary["claims"], writes index.html
     write_atomic(out_dir / "summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    write_atomic(out_dir / "index.html", _index_html(summary, entries))
     for line in summary_table(summary):
         log(line)
     return summary
