@@ -173,7 +173,14 @@ class ProductProbabilistic(Strategy):
 
 
 class ProductWithoutRotation(ProductProbabilistic):
-    """Y + Z: :class:`ProductProbabilistic` with theta_x set to 0."""
+    """Y + Z: :class:`ProductProbabilistic` with theta_x set to 0.
+
+    Parameters
+    ----------
+    product : {"weight", "trajectory", "per_step"}
+    noise_var : float
+        Relative observation noise of the trajectory product.
+    """
 
     name = "y_z"
 
@@ -198,7 +205,14 @@ class ProductWithoutRotation(ProductProbabilistic):
 
 
 class ProductVerticalOnly(ProductProbabilistic):
-    """Z: :class:`ProductProbabilistic` with y and theta_x set to 0."""
+    """Z: :class:`ProductProbabilistic` with y and theta_x set to 0.
+
+    Parameters
+    ----------
+    product : {"weight", "trajectory", "per_step"}
+    noise_var : float
+        Relative observation noise of the trajectory product.
+    """
 
     name = "z"
 
