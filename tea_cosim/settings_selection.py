@@ -331,6 +331,26 @@ def _log_density(traj, mean, step_cov, full_cov, noise):
                  - 0.5 * T * D * np.log(2 * np.pi))
 
 
+def _weight_log_density(traj, promp, noise):
+    """log N(traj | Psi mu, Psi Sigma Psi^T + noise) in the weight space (Woodbury), for a (T, D) trajectory.
+
+    With ``Sigma = L L^T``, ``R`` the diagonal noise and ``G = I + L^T Psi^T R^-1 Psi L`` (D*M square):
+    ``log det = log det R + log det G`` and ``r^T C^-1 r = r^T R^-1 r - v^T G^-1 v``, ``v = L^T Psi^T R^-1 r``.
+    """
+    T, D = traj.shape
+    psi = promp.basis(T)
+    r = traj.T.reshape(-1) - psi @ promp.weight_mean
+    rinv = 1.0 / np.repeat(noise, T)
+    L = np.linalg.cholesky(promp.weight_cov)
+    PL = psi @ L
+    G = np.eye(L.shape[0]) + PL.T @ (rinv[:, None] * PL)
+    cg = np.linalg.cholesky(G)
+    v = solve_triangular(cg, PL.T @ (rinv * r), lower=True)
+    quad = r @ (rinv * r) - v @ v
+    logdet = -np.log(rinv).sum() + 2.0 * np.log(np.diag(cg)).sum()
+    return float(-0.5 * (quad + logdet + r.size * np.log(2 * np.pi)))
+
+
 def _fold_timings(low, high):
     """Per left-out demonstration (low then high): (law, T1, T2) learned from the others."""
     everyone = list(low) + list(high)
@@ -414,11 +434,7 @@ def cross_validate(demonstration_sets, candidates):
                 obs = a1 * noise["low"] + a2 * noise["high"]
                 pair = [prims["low"], prims["high"]]
                 if s.product == "weight":
-                    p = combine(pair, a)
-                    psi = p.basis()
-                    mean = (psi @ p.weight_mean).reshape(p.n_dofs, -1).T
-                    cov = psi @ p.weight_cov @ psi.T
-                    ll = _log_density(Y[group][j], mean, None, cov, obs)
+                    ll = _weight_log_density(Y[group][j], combine(pair, a), obs)
                 elif s.product == "trajectory":
                     mean, cov = trajectory_product(pair, a, noise_var=s.noise_var)
                     ll = _log_density(Y[group][j], mean, None, cov, obs)
