@@ -770,7 +770,11 @@ def run_claims(seeds, teach=None, settings=(DEFAULT_SETTINGS,), n_leaves=20, tri
     if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
         raise InputError(f"Parameter `seeds`: expected distinct whole numbers >= 0, got {seeds!r}")
     settings = list(settings)
+    if not settings or not all(isinstance(s, MethodSettings) for s in settings):
+        raise InputError("Parameter `settings`: expected a non-empty sequence of MethodSettings")
     teach = Teaching() if teach is None else teach
+    if not callable(teach):
+        raise InputError(f"Parameter `teach`: expected a callable teach(seed) -> DemonstrationSet, got {teach!r}")
     start = time.perf_counter()
     bar = None
     if progress:

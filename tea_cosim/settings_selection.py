@@ -29,7 +29,7 @@ from .timing import FAMILIES, ExtrapolationWarning, activations_for, fit_all
 
 __all__ = ["MethodSettings", "DEFAULT_SETTINGS", "learn_with", "strategies_for", "ProductProbabilistic",
            "ProductWithoutRotation", "ProductVerticalOnly", "settings_grid", "one_at_a_time", "cross_validate",
-           "CV_GRID", "CV_GRID_FAST", "COVARIANCES", "select_settings", "cross_validate_order"]
+           "CV_GRID", "CV_GRID_FAST", "COVARIANCES", "select_settings"]
 
 #: Covariance structures of :meth:`tea_cosim.promp.ProMP.fit`.
 COVARIANCES = ("full", "per_dof", "diagonal")
@@ -378,32 +378,12 @@ def _fold_timings(low, high):
     return out
 
 
-def cross_validate(demonstration_sets, candidates):
-    """Leave-one-out log-likelihood of the taught learning demonstrations under each candidate's combination.
-
-    Parameters
-    ----------
-    demonstration_sets : sequence of tea_cosim.teacher.DemonstrationSet
-        One or more teachings; only their ``low`` and ``high`` groups are read (never ``heldout``). The score of
-        a candidate is the sum over teachings and folds.
-    candidates : sequence of MethodSettings
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per candidate, best first: the settings' fields, ``label``, ``candidate`` (its index in
-        ``candidates``), ``log_likelihood`` (summed over all
-        folds, nats), ``per_demo`` (its mean per left-out demonstration), ``delta`` (best's total minus this
-        one's, >= 0) and ``n_folds``.
-    """
-    import pandas as pd
-
+def _prepare_sets(demonstration_sets):
+    """Per teaching: the padded groups, the learning demonstrations and the folds' timing laws."""
     sets = list(demonstration_sets)
-    candidates = [_check_settings(c) for c in candidates]
-    if not sets or not candidates:
-        raise InputError("Parameter `candidates`: need at least one demonstration set and one candidate")
-    totals = np.zeros(len(candidates))
-    n_folds = 0
+    if not sets:
+        raise InputError("Parameter `demonstration_sets`: need at least one demonstration set")
+    prepared = []
     for ds in sets:
         low, high = list(ds.low), list(ds.high)
         if len(low) < 3 or len(high) < 3:
@@ -412,15 +392,21 @@ def cross_validate(demonstration_sets, candidates):
         everyone = low + high
         length = max(d.motion_time for d in everyone)
         Y = {"low": _prepare(low, length), "high": _prepare(high, length)}
-        timings = _fold_timings(low, high)
-        n_folds += len(everyone)
+        prepared.append((Y, len(low), everyone, _fold_timings(low, high)))
+    return prepared
+
+
+def _scores(prepared, candidates):
+    """Summed leave-one-out log-likelihood of each candidate over the prepared teachings, shape (n,)."""
+    totals = np.zeros(len(candidates))
+    for Y, n_low, everyone, timings in prepared:
         for c_index, s in enumerate(candidates):
             fit = lambda arr: ProMP.fit(arr, n_basis=s.n_basis, width=s.width, ridge=s.ridge,  # noqa: E731
                                         cov_regularizer=s.cov_regularizer, covariance=s.covariance)
             full = {g: fit(Y[g]) for g in Y}
             noise_full = {g: _residual_variance(Y[g], s.n_basis, s.width, s.ridge) for g in Y}
             for i, d in enumerate(everyone):
-                group, j = ("low", i) if i < len(low) else ("high", i - len(low))
+                group, j = ("low", i) if i < n_low else ("high", i - n_low)
                 rest = np.delete(Y[group], j, axis=0)
                 prims = dict(full)
                 prims[group] = fit(rest)
@@ -442,6 +428,35 @@ def cross_validate(demonstration_sets, candidates):
                     mean, step_cov = combined_trajectory(pair, a, product="per_step")
                     ll = _log_density(Y[group][j], mean, step_cov, None, obs)
                 totals[c_index] += ll
+    return totals
+
+
+def cross_validate(demonstration_sets, candidates):
+    """Leave-one-out log-likelihood of the taught learning demonstrations under each candidate's combination.
+
+    Parameters
+    ----------
+    demonstration_sets : sequence of tea_cosim.teacher.DemonstrationSet
+        One or more teachings; only their ``low`` and ``high`` groups are read (never ``heldout``). The score of
+        a candidate is the sum over teachings and folds.
+    candidates : sequence of MethodSettings
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per candidate, best first: the settings' fields, ``label``, ``candidate`` (its index in
+        ``candidates``), ``log_likelihood`` (summed over all
+        folds, nats), ``per_demo`` (its mean per left-out demonstration), ``delta`` (best's total minus this
+        one's, >= 0) and ``n_folds``.
+    """
+    import pandas as pd
+
+    candidates = [_check_settings(c) for c in candidates]
+    prepared = _prepare_sets(demonstration_sets)
+    if not candidates:
+        raise InputError("Parameter `candidates`: need at least one candidate")
+    totals = _scores(prepared, candidates)
+    n_folds = sum(len(p[2]) for p in prepared)
     rows = [dict(s.to_dict(), label=s.label(), candidate=i, log_likelihood=float(t), per_demo=float(t / n_folds),
                  n_folds=n_folds) for i, (s, t) in enumerate(zip(candidates, totals))]
     table = pd.DataFrame(rows).sort_values("log_likelihood", ascending=False, kind="stable").reset_index(drop=True)
@@ -449,7 +464,7 @@ def cross_validate(demonstration_sets, candidates):
     return table
 
 
-def select_settings(demonstration_sets, grid=None, start=DEFAULT_SETTINGS, max_passes=3):
+def select_settings(demonstration_sets, grid=None, start=DEFAULT_SETTINGS, max_passes=3, progress=False):
     """Choose the settings by cross-validated log-likelihood, one field at a time until nothing improves.
 
     From ``start``, each field in turn takes the value of ``grid`` that scores best with the others held
@@ -467,6 +482,8 @@ def select_settings(demonstration_sets, grid=None, start=DEFAULT_SETTINGS, max_p
         Where the search starts (the study's defaults).
     max_passes : int
         At most this many passes over the fields (>= 1).
+    progress : bool
+        Show a tqdm bar of the candidates scored.
 
     Returns
     -------
@@ -484,13 +501,20 @@ def select_settings(demonstration_sets, grid=None, start=DEFAULT_SETTINGS, max_p
     settings_grid(grid, start)  # validates the field names
     sets = list(demonstration_sets)
     scores = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(unit="candidate", desc="cross-validation")
+
+    prepared = _prepare_sets(sets)
 
     def score(candidates):
         new = [c for c in candidates if c not in scores]
-        if new:
-            table = cross_validate(sets, new)
-            for c, ll in zip(new, cross_validate_order(table, new)):
-                scores[c] = ll
+        for c in new:
+            scores[c] = float(_scores(prepared, [c])[0])
+            if bar is not None:
+                bar.update(1)
         return [scores[c] for c in candidates]
 
     best = _check_settings(start)
@@ -517,25 +541,9 @@ def select_settings(demonstration_sets, grid=None, start=DEFAULT_SETTINGS, max_p
         j = int(np.argmax(lls))
         rows.append({"setting": name, "best": getattr(best, name), "runner_up": getattr(others[j], name),
                      "delta": scores[best] - lls[j]})
+    if bar is not None:
+        bar.close()
     table = pd.DataFrame([dict(s.to_dict(), label=s.label(), log_likelihood=ll) for s, ll in scores.items()])
     table = table.sort_values("log_likelihood", ascending=False, kind="stable").reset_index(drop=True)
     table["delta"] = table["log_likelihood"].iloc[0] - table["log_likelihood"]
     return {"best": best, "table": table, "margins": pd.DataFrame(rows), "passes": passes}
-
-
-def cross_validate_order(table, candidates):
-    """The ``log_likelihood`` of each of ``candidates``, in their order, from a :func:`cross_validate` table.
-
-    Parameters
-    ----------
-    table : pandas.DataFrame
-        From :func:`cross_validate` (sorted best first).
-    candidates : sequence of MethodSettings
-        The candidates it scored.
-
-    Returns
-    -------
-    list of float
-    """
-    by_index = dict(zip(table["candidate"], table["log_likelihood"]))
-    return [float(by_index[i]) for i in range(len(candidates))]
