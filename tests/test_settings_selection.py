@@ -119,9 +119,10 @@ def test_the_weight_product_strategy_is_the_studys_probabilistic_one():
     assert traj.shape == prob(model, 150.0).positions.shape and not np.allclose(traj, prob(model, 150.0).positions)
 
 
-def test_cross_validation_is_the_leave_one_out_log_likelihood():
-    ds = _synthetic_set(1, n=4)
-    s = MethodSettings(n_basis=6, cov_regularizer=1e-2)
+@pytest.mark.parametrize("product", PRODUCTS)
+def test_cross_validation_is_the_leave_one_out_log_likelihood(product):
+    ds = _synthetic_set(1, n=3)
+    s = MethodSettings(n_basis=6, cov_regularizer=1e-2, product=product, noise_var=1e-3)
     table = cross_validate([ds], [s])
     # by hand, with scipy's density and the public algebra
     everyone = ds.low + ds.high
@@ -150,16 +151,24 @@ def test_cross_validation_is_the_leave_one_out_log_likelihood():
             Y = _prepare(g, L)
             prims.append(ProMP.fit(Y, n_basis=6, width=s.width, ridge=s.ridge, cov_regularizer=s.cov_regularizer))
             noise.append(_residual_variance(Y, 6, s.width, s.ridge))
-        mean, cov = combine(prims, a).trajectory_distribution()
-        cov = cov + np.diag(np.repeat(a[0] * noise[0] + a[1] * noise[1], L))
+        obs = a[0] * noise[0] + a[1] * noise[1]
         x = _prepare([d], L)[0]
+        if product == "per_step":
+            mean, step_cov = step_product(prims, a)
+            total += sum(multivariate_normal(mean[t], step_cov[t] + np.diag(obs)).logpdf(x[t]) for t in range(L))
+            continue
+        if product == "weight":
+            mean, cov = combine(prims, a).trajectory_distribution()
+        else:
+            mean, cov = trajectory_product(prims, a, noise_var=1e-3)
+        cov = cov + np.diag(np.repeat(obs, L))
         total += multivariate_normal(mean.T.reshape(-1), cov, allow_singular=False).logpdf(x.T.reshape(-1))
     assert table["log_likelihood"].iloc[0] == pytest.approx(total, rel=1e-6)
     assert table["n_folds"].iloc[0] == len(everyone)
 
 
 def test_cross_validation_never_reads_the_heldout_demonstrations():
-    ds = _synthetic_set(2, n=4)
+    ds = _synthetic_set(2, n=3)
     poisoned = DemonstrationSet(low=ds.low, high=ds.high, heldout=["not a demonstration"])
     a = cross_validate([ds], [DEFAULT_SETTINGS])["log_likelihood"].iloc[0]
     b = cross_validate([poisoned], [DEFAULT_SETTINGS])["log_likelihood"].iloc[0]
