@@ -254,7 +254,7 @@ def strategies_for(settings=DEFAULT_SETTINGS):
 
 # ------------------------------------------------------------------------------------------ candidates
 #: The cross-validated grid (every combination is scored).
-CV_GRID = {"n_basis": (8, 12, 16), "width_scale": (0.5, 1.0, 2.0), "ridge": (1e-6, 1e-1),
+CV_GRID = {"n_basis": (8, 12, 16, 24, 32), "width_scale": (0.5, 1.0, 2.0), "ridge": (1e-6, 1e-1),
            "cov_regularizer": (1e-4, 1e-3, 1e-2, 1e-1, 1.0), "covariance": COVARIANCES, "product": PRODUCTS}
 #: A small grid for the fast mode.
 CV_GRID_FAST = {"n_basis": (8, 12), "cov_regularizer": (1e-3, 1e-1), "covariance": ("full", "diagonal"),
