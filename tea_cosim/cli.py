@@ -258,16 +258,6 @@ def _positive_float(text):
     return v
 
 
-def _seed(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"a seed must be >= 0, got {v}")
-    return v
-
-
 def _positive_int(text):
     try:
         v = int(text)

@@ -26,10 +26,10 @@ def quick_measure(cosim, leaf, rng):
 
 @pytest.fixture(scope="session")
 def demo_set(cosim):
-    """The default demonstration set, taught once per session with the quick measurement."""
-    from tea_cosim.teacher import SimulatedTeacher, teach_default_set
+    """The calibrated world's demonstration set, taught once per session with the quick measurement."""
+    from tea_cosim.world import teach
 
-    return teach_default_set(cosim, random_state=0, teacher=SimulatedTeacher(measure=quick_measure, random_state=0))
+    return teach("calibrated", seed=0, cosim=cosim, measure=quick_measure)
 
 
 @pytest.fixture(scope="session")

@@ -7,7 +7,15 @@ from scipy.stats import spearmanr
 from conftest import quick_measure
 from tea_cosim.demos import SAMPLE_RATE_HZ, Demonstration
 from tea_cosim.errors import InputError
-from tea_cosim.teacher import SimulatedTeacher, TeacherModel, teach_default_set
+from tea_cosim.teacher import SimulatedTeacher, TeacherModel
+from tea_cosim.world import get_world
+
+WORLD = get_world("calibrated")
+
+
+def _teacher(measure=quick_measure, random_state=0):
+    return SimulatedTeacher(model=WORLD.teacher, population=WORLD.population, measure=measure,
+                            random_state=random_state)
 
 
 def test_default_set_has_the_papers_sizes(demo_set):
@@ -31,10 +39,11 @@ def test_stiffer_branches_take_longer_and_turn_farther(demo_set):
     assert high_T > 1.4 * low_T
 
 
-def test_teachers_pull_while_rotating_with_lateral_coordination(demo_set):
+def test_teachers_turn_along_the_petioles_arc(demo_set):
     for d in demo_set.learning:
         end = d.positions[-1]
-        assert end[1] > 0.003 and end[2] > 0.5 and end[0] < 0  # lift, turn, and move sideways against the turn
+        # turn, move sideways against the turn, and come down with the folding petiole's tip
+        assert end[2] > 0.5 and end[0] < 0 and end[1] < 0.003
 
 
 def test_a_demonstration_ends_a_reaction_time_after_the_leaf_comes_off(cosim, demo_set):
@@ -52,14 +61,14 @@ def test_variability_between_people_and_trials(demo_set):
 
 def test_same_seed_same_demonstrations(cosim):
     def teach():
-        t = SimulatedTeacher(measure=quick_measure, random_state=7)
+        t = _teacher(random_state=7)
         return t.teach(cosim, 2, 50.0, 100.0, random_state=8)[0]
     a, b = teach(), teach()
     assert all(x == y for x, y in zip(a, b))
 
 
 def test_a_torn_leaf_is_discarded(cosim, plant):
-    teacher = SimulatedTeacher(measure=quick_measure, random_state=0)
+    teacher = _teacher()
     leaf = dict(plant.parameter_defaults, bladeTearStrength=0.002)
     demo, record = teacher.demonstrate(cosim, leaf, teacher.people[0], random_state=1)
     assert demo is None and record.data["torn"][-1]
@@ -72,7 +81,7 @@ def test_the_recorded_stiffness_is_the_measured_one(cosim):
         calls.append(leaf["branchStiffness"])
         return 123.0
 
-    t = SimulatedTeacher(measure=measure, random_state=0)
+    t = _teacher(measure=measure)
     demos, _ = t.teach(cosim, 1, 50.0, 100.0, random_state=0)
     assert demos[0].stiffness == 123.0 and len(calls) >= 1
 
