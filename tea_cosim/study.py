@@ -49,7 +49,7 @@ FAST_PARAMETERS = {
                                        "noise_scales": [0.0, 1.0, 4.0], "repeats": 6},
     "02_motion_time_fit.ipynb": {"n_bootstrap": 50},
     "03_probabilistic_combination.ipynb": {"n_bootstrap": 200, "regularizers": [1e-3, 1e-1, 10.0]},
-    "05_calibration.ipynb": {"n_measure": 12, "n_mechanisms": 6, "robust_seeds": [1]},
+    "05_calibration.ipynb": {"n_measure": 12, "n_mechanisms": 6, "robust_seeds": [1], "conflict_values": [1.0, 0.5]},
     "04_plucking_experiment.ipynb": {"n_monte_carlo": 60, "n_workers": 0, "sensitivity_leaves": 6,
                                      "sensitivity_levels": {"sensor_noise": [0.0, 3.0], "grip_force": [6.0, 16.0],
                                                             "teacher_variability": [2.0], "step": [0.02]}},
