@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from plant_reference import arc_functions, no_shear_pose, reference_run
+from plant_reference import reference_run
 from tea_cosim.errors import FMICallError, FMUError, InputError
 from tea_cosim.modelica import build_fmu, check_fmu, default_fmu_path, default_source_dir
 from tea_cosim.plant import FLAGS, OUTPUTS, Plant
@@ -18,24 +18,14 @@ from tea_cosim.plant import FLAGS, OUTPUTS, Plant
 DT = 1e-3
 
 
-def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, on_arc=False, **params):
-    """Ramp inputs as in :func:`plant_reference.reference_run` (``on_arc`` adds the pure-bending arc's pose)."""
+def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, **params):
     plant.reset(**params)
-    length = plant.parameter_defaults["petioleLength"] if "petioleLength" not in params else params["petioleLength"]
     n = int(round(t_end / dt))
     t = np.arange(n + 1) * dt
     forces = np.zeros((n + 1, 3))
     event, t_event = None, None
     for i in range(n):
-        theta = theta_rate * t[i]
-        y, vy, z, vz = y_rate * t[i], y_rate, z_rate * t[i], z_rate
-        if on_arc:
-            a, b_, _, b = arc_functions(theta)
-            y, vy = y - length * a, vy - length * b * theta_rate  # dA/dθ = b
-            # d(sin θ/θ)/dθ = (cos θ - sin θ/θ)/θ = -A + ... written out: (θ cos θ - sin θ)/θ²
-            dbdt = (theta * np.cos(theta) - np.sin(theta)) / theta**2 if theta else 0.0
-            z, vz = z - length * (1 - b_), vz + length * dbdt * theta_rate
-        plant.step(dt, y, z, theta, vy, vz, theta_rate)
+        plant.step(dt, y_rate * t[i], z_rate * t[i], theta_rate * t[i], y_rate, z_rate, theta_rate)
         out = plant.read_outputs()
         forces[i + 1] = out[:3]
         flags = plant.read_flags()
@@ -45,13 +35,8 @@ def drive(plant, t_end, y_rate, z_rate, theta_rate, dt=DT, on_arc=False, **param
 
 
 SCENARIOS = {
-    # turn the hand along the pure-bending arc (lateral -L (1 - cos θ)/θ, down by the foreshortening
-    # L (1 - sin θ/θ)), which bends the petiole without shear or tension: a clean break, by bending alone
-    # (finer steps: the FMU extrapolates the curved pose linearly over each, which the stiff axis turns into force)
-    "oritsumi": dict(t_end=3.5, y_rate=0.0, z_rate=0.0, theta_rate=0.8, on_arc=True, dt=2.5e-4, params={}),
-    # the same turn with a pull: the taut petiole's tension runs from its base to the turned tip and loads the
-    # fingers sideways by about tension * tan(θ/2), which tears the blade
-    "turn_and_pull": dict(t_end=3.0, y_rate=0.0, z_rate=0.008, theta_rate=0.8, on_arc=True, params={}),
+    # pull while rotating, with the lateral motion that keeps the grip free of shear: a clean break
+    "oritsumi": dict(t_end=3.0, y_rate=-0.0125 * 0.8, z_rate=0.008, theta_rate=0.8, params={}),
     # pull diagonally without rotation: the blade tears at the fingers
     "diagonal": dict(t_end=3.0, y_rate=0.012, z_rate=0.006, theta_rate=0.0, params={}),
     # pull straight up on a stiff branch with a strong petiole: the leaf slides out
@@ -64,41 +49,35 @@ SCENARIOS = {
 def test_fmu_matches_independent_integration(plant, name):
     sc = SCENARIOS[name]
     params = dict(plant.parameter_defaults, **sc["params"])
-    on_arc = sc.get("on_arc", False)
-    _, ref_forces, ref_event, ref_t, _ = reference_run(params, sc["t_end"], sc["y_rate"], sc["z_rate"],
-                                                       sc["theta_rate"], on_arc=on_arc)
-    t, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"],
-                                      dt=sc.get("dt", DT), on_arc=on_arc, **sc["params"])
+    _, ref_forces, ref_event, ref_t = reference_run(params, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"])
+    t, forces, event, t_event = drive(plant, sc["t_end"], sc["y_rate"], sc["z_rate"], sc["theta_rate"], **sc["params"])
     assert event == ref_event and event is not None
     assert abs(t_event - ref_t) <= 2e-3
     # compare forces up to shortly before the event (after it both are exactly zero)
     keep = (t > 0) & (t < ref_t - 5e-3)  # at t = 0 the FMU has not yet seen the ramp's rate
     expected = np.array([ref_forces(ti) for ti in t[keep]])
-    # relative to each signal's peak, with floors of 10 mN and 10 µN m (on the arc the forces are only the
-    # damper's few mN)
-    scale = np.maximum(np.max(np.abs(expected), axis=0), [1e-2, 1e-2, 1e-5])
+    scale = np.max(np.abs(expected), axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
     err = np.max(np.abs(forces[keep] - expected), axis=0) / scale
-    assert np.all(err < 5e-3), f"relative force errors {err}"
+    assert np.all(err[scale > 1e-9] < 5e-3), f"relative force errors {err}"
 
 
 def peak_pull_at_break(plant, rotation):
-    """Turn the hand to ``rotation`` on the pure-bending arc (free of shear and tension) in 1 s, then pull up at 1 cm/s;
+    """Turn the hand to ``rotation`` (with the shear-free lateral motion) in 1 s, then pull up at 1 cm/s;
     the largest pull force before the petiole breaks. A firm grip keeps the leaf from slipping, and a short
     fracture time makes the break follow the strength envelope rather than the damage's lag."""
     length = plant.parameter_defaults["petioleLength"]
     t = np.arange(0, 4.0, 0.005)
     theta = rotation * np.clip(t, 0, 1)
-    y_arc, z_arc = np.array([no_shear_pose(th, length) for th in theta]).T
-    z = z_arc + 0.01 * np.clip(t - 1, 0, None)
-    # a strong blade: the petiole's strength envelope is measured, not the fingers' (see "turn_and_pull")
-    res = plant.run(t, y_arc, z, theta, gripNormalForce=60.0, petioleFractureTime=0.01, bladeTearStrength=100.0)
+    z = 0.01 * np.clip(t - 1, 0, None)
+    res = plant.run(t, -length / 2 * theta, z, theta, gripNormalForce=60.0, petioleFractureTime=0.01)
     assert res["detached"][-1] and not res["torn"][-1]
     return np.max(-res["Fz"])
 
 
 def test_rotation_lowers_the_pull_needed_to_break(plant):
     pull_alone = peak_pull_at_break(plant, 0.0)
-    pull_rotating = peak_pull_at_break(plant, 1.8)
+    pull_rotating = peak_pull_at_break(plant, 1.4)
     assert pull_rotating < 0.8 * pull_alone
 
 
@@ -135,9 +114,9 @@ def test_rebuilt_fmu_gives_the_committed_outputs(plant, tmp_path):
     out = build_fmu(out=tmp_path / "LeafOnBranch.fmu")
     check_fmu(out)
     sc = SCENARIOS["oritsumi"]
-    _, ref, *_ = drive(plant, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01, on_arc=True)
+    _, ref, *_ = drive(plant, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01)
     with Plant(out) as rebuilt:
-        _, new, *_ = drive(rebuilt, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01, on_arc=True)
+        _, new, *_ = drive(rebuilt, 1.0, sc["y_rate"], sc["z_rate"], sc["theta_rate"], dt=0.01)
     np.testing.assert_array_equal(ref, new)
 
 
@@ -289,19 +268,6 @@ def test_every_corner_of_the_parameter_bounds_is_stable(plant, corner):
     assert not (rest["detached"].any() or rest["torn"].any() or rest["pulledOut"].any())
     pull = plant.run(t, -0.0005 * t, 0.001 * t, 0.05 * t, gripNormalForce=5.0, **leaf)
     assert np.all(np.isfinite(pull["Fz"])) and np.max(np.abs(pull["Fz"])) < 10.0
-    # a turn to 3 rad along the pure-bending arc with a light pull, where the taut petiole's string stiffness
-    # (tension / tip height) is largest: close to a 20 times finer internal step (within 5 % and 10 mN: the
-    # lightly damped node rings on each 10 ms kink of the sampled pose, and RK4 damps that ringing a little at the
-    # coarse step); the firm grip keeps the leaf from slipping, whose own mode is not part of this check
-    theta = 3.0 * t
-    y, z = np.array([no_shear_pose(th, plant.parameter_defaults["petioleLength"]) for th in theta]).T
-    strong = dict(gripNormalForce=200.0, bladeTearStrength=100.0, petioleBendingStrength=10.0, **leaf)
-    turn = plant.run(t, y, z + 0.002 * t, theta, **strong)
-    with Plant(internal_step=2.5e-5) as fine:
-        ref = fine.run(t, y, z + 0.002 * t, theta, **strong)
-    assert not (turn["detached"].any() or turn["torn"].any() or turn["pulledOut"].any())
-    for name in ("Fy", "Fz"):
-        assert np.max(np.abs(turn[name] - ref[name])) <= 0.05 * np.max(np.abs(ref[name])) + 1e-2, name
 
 
 def test_internal_step_beyond_the_stable_default_is_refused():

@@ -3,10 +3,8 @@ package TeaPlucking "A tea leaf gripped by a robot hand on a compliant branch: t
   annotation(Documentation(info="<html>
 <p>The leaf is held by the fingers near its petiole. The hand's motion (lateral y, vertical z, rotation
 thetaX about X, all from the grasp pose) is passed through a friction grip into the petiole, modelled as
-a short beam that turns through large angles (its rest shape for a given turn is the pure-bending arc) plus a
-spring in tension, whose base sits on a branch node that moves on the branch's own compliance. The petiole
-reports the share of its damage due to bending, which tells a bent-off break (Oritsumi) from a pulled-off one
-(Kakitsumi). Three damage states decide every outcome: the petiole breaks (success), the blade
+a short beam in bending plus a spring in tension, whose base sits on a branch node that moves on the
+branch's own compliance. Three damage states decide every outcome: the petiole breaks (success), the blade
 tears at the fingers (partial success) or the leaf slides out of the fingers (failure).</p>
 <p>All displacements are measured from the static equilibrium at the grasp, so gravity does not appear.
 Numbers are plausible magnitudes, not measurements: see each parameter's description.</p>
