@@ -103,7 +103,16 @@ class WorldEvidence:
     mechanisms: pd.DataFrame = None
 
     def group(self, name):
-        """The demonstrations of ``"low"``, ``"high"``, ``"mid"`` or ``"all"``."""
+        """The demonstrations of one group.
+
+        Parameters
+        ----------
+        name : {"low", "high", "mid", "all"}
+
+        Returns
+        -------
+        list of tea_cosim.demos.Demonstration
+        """
         d = self.demos
         return {"low": d.low, "high": d.high, "mid": d.heldout, "all": d.low + d.high + d.heldout}[name]
 
@@ -499,7 +508,8 @@ def _p1(name):
 
 #: The statements that give way, and why (the numbers are in notebook 05, from :func:`conflict_scan`).
 GIVES_WAY = {
-    "D1-z": "A petiole turned through theta folds, and its tip comes nearer the node by L (1 - sin theta / theta): "
+    "D1-z": "(Found with the large-angle petiole, built and tested against the elastica but not yet the study's "
+            "plant; on the small-deflection petiole D1-z holds.) A petiole turned through theta folds, and its tip comes nearer the node by L (1 - sin theta / theta): "
             "about 1 cm for a soft branch's leaf turned 1.6 rad, 1.5-2 cm for a stiff branch's longer petiole turned "
             "2 rad. A stiff branch does not follow, so a hand that does not come down with the tip stretches the "
             "petiole by that much, pulling k times it (3-6 N at 300 N/m); pulled along its chord, the folded "

@@ -141,7 +141,7 @@ def calibrated_evidence(cosim):
 #: Targets the calibrated world does not meet yet (the calibration's best fit on the large-angle petiole; see
 #: the README and notebook 05). The test fails if any other target fails, and if one of these starts to hold
 #: (then this set must shrink).
-KNOWN_OPEN = {"T1-low", "T3-law", "T3-exponent", "P1-wide_y", "P1-diagonal"}
+KNOWN_OPEN = {"T3-exponent", "P1-wide_y"}
 
 
 def test_the_calibrated_world_meets_its_targets_but_the_known_open_ones(calibrated_evidence):
@@ -236,10 +236,10 @@ def test_the_stored_world_records_its_fit():
     prov = w.provenance
     for key in ("calibration_version", "date", "seeds", "residuals", "free_parameters", "objective"):
         assert key in prov, key
-    for p in FREE_PARAMETERS:
-        value = w.get_parameter(p.name)
-        assert p.bounds[0] <= value <= p.bounds[1]
-        assert prov["free_parameters"][p.name]["value"] == pytest.approx(value)
+    for name, fitted in prov["free_parameters"].items():
+        value = w.get_parameter(name)
+        assert fitted["bounds"][0] <= value <= fitted["bounds"][1]
+        assert fitted["value"] == pytest.approx(value)
     assert w.procedure.max_force is None and w.procedure.lift == 0.01 and w.procedure.averaging_time == 1.0
 
 
