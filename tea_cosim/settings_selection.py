@@ -165,8 +165,12 @@ class ProductProbabilistic(Strategy):
         """
         a = model.activations(k)
         if self.product == "weight":
-            return combine([model.low, model.high], a).mean_trajectory(T)
-        return combined_trajectory([model.low, model.high], a, T, self.product, self.noise_var)[0]
+            return model.render(combine([model.low, model.high], a), T)
+        if model.rendering == "stretch":
+            return combined_trajectory([model.low, model.high], a, T, self.product, self.noise_var)[0]
+        # the taught speed: the product over the padded axis, its first T steps (the end held beyond it)
+        full = combined_trajectory([model.low, model.high], a, model.padded_length, self.product, self.noise_var)[0]
+        return full[np.minimum(np.arange(T), model.padded_length - 1)]
 
     def __repr__(self):
         return f"{type(self).__name__}(product={self.product!r}, noise_var={self.noise_var:g})"

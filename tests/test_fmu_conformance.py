@@ -307,10 +307,7 @@ ME_INTERVAL = 0.01
 ME_FORCE_TOL = 2e-3
 
 SCENARIOS = {
-    # a turn with a little pull on a strong blade: with the large-angle petiole a pull on a turned petiole
-    # loads the fingers sideways, so the default blade would tear first
-    "oritsumi": dict(y_rate=-0.008, z_rate=0.002, theta_rate=1.0, params=dict(bladeTearStrength=2.0),
-                     flag="detached"),
+    "oritsumi": dict(y_rate=-0.01, z_rate=0.008, theta_rate=0.8, params={}, flag="detached"),
     "diagonal": dict(y_rate=0.012, z_rate=0.006, theta_rate=0.0, params={}, flag="torn"),
     "vertical": dict(y_rate=0.0, z_rate=0.02, theta_rate=0.0, flag="pulledOut",
                      params=dict(branchStiffness=900.0, petioleTensileStrength=12.0, bladeTearEnergy=1.0)),

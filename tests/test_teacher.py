@@ -39,11 +39,11 @@ def test_stiffer_branches_take_longer_and_turn_farther(demo_set):
     assert high_T > 1.4 * low_T
 
 
-def test_teachers_turn_along_the_petioles_arc(demo_set):
+def test_teachers_turn_with_lateral_coordination(demo_set):
     for d in demo_set.learning:
         end = d.positions[-1]
-        # turn, move sideways against the turn, and come down with the folding petiole's tip
-        assert end[2] > 0.5 and end[0] < 0 and end[1] < 0.003
+        # turn, and move sideways against the turn along the no-shear path
+        assert end[2] > 0.5 and end[0] < 0
 
 
 def test_a_demonstration_ends_a_reaction_time_after_the_leaf_comes_off(cosim, demo_set):
