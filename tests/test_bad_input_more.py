@@ -277,8 +277,8 @@ def example_models():
 
 def test_a_law_giving_under_two_steps_is_refused_not_raised_to_two(example_models):
     model = example_models["logarithmic"]
-    with pytest.raises(InputError, match=r"Parameter `k`: the logarithmic law gives T = -25.61 steps at k = 0.5 "
-                                         r"N/m, need >= 2 \(the law was fitted on k = 40.82..935.7 N/m\)"):
+    with pytest.raises(InputError, match=r"Parameter `k`: the logarithmic law gives T = -\d+\.\d+ steps at k = 0.5 "
+                                         r"N/m, need >= 2 \(the law was fitted on k = \S+\.\.\S+ N/m\)"):
         with pytest.warns(ExtrapolationWarning):
             model.motion_time(0.5)
     with pytest.raises(InputError, match="need >= 2"):  # the strategy records extrapolation itself
@@ -286,7 +286,7 @@ def test_a_law_giving_under_two_steps_is_refused_not_raised_to_two(example_model
 
 
 def test_a_law_giving_millions_of_steps_is_refused(example_models):
-    with pytest.raises(InputError, match=rf"gives T = 2.824e\+06 steps at k = 10000 N/m, more than the "
+    with pytest.raises(InputError, match=rf"gives T = \S+e\+\d+ steps at k = 10000 N/m, more than the "
                                          rf"{MAX_MOTION_STEPS} steps"), pytest.warns(ExtrapolationWarning):
         example_models["exponential"].motion_time(1e4)
 

@@ -34,6 +34,7 @@ model LeafOnBranch "A tea leaf gripped near its petiole, on a compliant branch, 
   output TeaPlucking.SI.Torque petioleBaseMoment "Bending moment at the petiole base";
   output TeaPlucking.SI.DimensionlessRatio fractureCriterion "Petiole fracture criterion (damage grows above 1)";
   output TeaPlucking.SI.DimensionlessRatio petioleDamage "Petiole fracture damage (breaks at 1)";
+  output TeaPlucking.SI.DimensionlessRatio fractureBendingShare(final min=0, final max=1) "Share of the petiole damage due to bending: near 1 for a break by bending (Oritsumi), near 0 by tension (Kakitsumi); 0 before any damage";
   output Boolean detached "The petiole has broken: the leaf is off the branch";
   output TeaPlucking.SI.Position slip "Distance the leaf has slid through the fingers";
   output Boolean pulledOut "The leaf has slid out of the fingers";
@@ -64,6 +65,7 @@ equation
   petioleBaseMoment = petiole.baseMoment;
   fractureCriterion = petiole.criterion;
   petioleDamage = petiole.damage;
+  fractureBendingShare = petiole.bendingShare;
   detached = petiole.damage >= 1;
   slip = grip.slip;
   pulledOut = grip.slip >= gripLength;

@@ -20,6 +20,8 @@ model Petiole "Petiole from its base on the branch node to the grip: Euler-Berno
   TeaPlucking.SI.Torque baseMoment "Bending moment at the base (slope sense)";
   TeaPlucking.SI.DimensionlessRatio criterion "Fracture criterion (tension/tensileStrength)^2 + (baseMoment/bendingStrength)^2";
   TeaPlucking.SI.DimensionlessRatio damage(start=0, fixed=true) "Fracture damage at the base (breaks at 1)";
+  TeaPlucking.SI.DimensionlessRatio bendingDamage(start=0, fixed=true) "Part of the damage accumulated by the bending term of the criterion";
+  TeaPlucking.SI.DimensionlessRatio bendingShare(final min=0, final max=1) "Bending share of the damage, bendingDamage/damage (0 before any damage)";
 protected
   parameter Real kShear(unit="N/m") = 12*bendingStiffness/length^3 "Lateral stiffness of the clamped beam";
   parameter Real kCouple(unit="N") = 6*bendingStiffness/length^2 "Coupling of deflection and slope";
@@ -45,4 +47,8 @@ equation
   // compression does not break the petiole; tension and bending interact elliptically
   criterion = (max(tension, 0)/tensileStrength)^2 + (baseMoment/bendingStrength)^2;
   der(damage) = if criterion > 1 then (criterion - 1)/fractureTime else 0;
+  // the bending term's part of the damage rate: a break by bending (Oritsumi) ends near 1, by tension (Kakitsumi) near 0
+  der(bendingDamage) = if criterion > 1 then (criterion - 1)/fractureTime*(baseMoment/bendingStrength)^2/criterion else 0;
+  // the floor guards the division before any damage (bendingDamage <= damage keeps the share within [0, 1])
+  bendingShare = bendingDamage/max(damage, 1e-12);
 end Petiole;
