@@ -64,6 +64,7 @@ __all__ = [
     "designed_motions",
     "conflict_scan",
     "GIVES_WAY",
+    "LARGE_ANGLE_CONFLICTS",
     "TARGET_BY_ID",
     "CALIBRATION_VERSION",
 ]
@@ -506,10 +507,13 @@ def _p1(name):
     return measure
 
 
-#: The statements that give way, and why (the numbers are in notebook 05, from :func:`conflict_scan`).
-GIVES_WAY = {
-    "D1-z": "(Found with the large-angle petiole, built and tested against the elastica but not yet the study's "
-            "plant; on the small-deflection petiole D1-z holds.) A petiole turned through theta folds, and its tip comes nearer the node by L (1 - sin theta / theta): "
+#: Statements that give way in the study's world, and why; none in the calibrated world on its plant.
+GIVES_WAY = {}
+
+#: What gives way on the large-angle petiole (``LeafOnBranchLargeAngle``), and why; notebook 05 shows the numbers
+#: with :func:`conflict_scan` on that plant.
+LARGE_ANGLE_CONFLICTS = {
+    "D1-z": "A petiole turned through theta folds, and its tip comes nearer the node by L (1 - sin theta / theta): "
             "about 1 cm for a soft branch's leaf turned 1.6 rad, 1.5-2 cm for a stiff branch's longer petiole turned "
             "2 rad. A stiff branch does not follow, so a hand that does not come down with the tip stretches the "
             "petiole by that much, pulling k times it (3-6 N at 300 N/m); pulled along its chord, the folded "
@@ -541,8 +545,7 @@ TARGETS = (
            "mean final sqrt(Y^2 + Z^2) stiff / soft (Welch), Spearman with k", ">= 1.2, p < 0.05, rho >= 0.5",
            _d1("translation")),
     Target("D1-z", "the pull does not shrink on stiffer branches", "I",
-           "mean final Z stiff / soft, Spearman with k", ">= 1, rho >= 0", _d1_z, calibrated=False,
-           gives_way=GIVES_WAY["D1-z"]),
+           "mean final Z stiff / soft, Spearman with k", ">= 1, rho >= 0", _d1_z),
     Target("R1-k1", "generated motions keep the taught speed (soft)", "III-B-2, Fig. 10",
            "step of 90 % final theta_X, generated at k1 / taught soft group", "1 +- 0.15", _r1("low"),
            calibrated=False),

@@ -141,7 +141,7 @@ def calibrated_evidence(cosim):
 #: Targets the calibrated world does not meet yet (the calibration's best fit on the large-angle petiole; see
 #: the README and notebook 05). The test fails if any other target fails, and if one of these starts to hold
 #: (then this set must shrink).
-KNOWN_OPEN = {"T3-exponent", "P1-wide_y"}
+KNOWN_OPEN = {"T3-exponent"}
 
 
 def test_the_calibrated_world_meets_its_targets_but_the_known_open_ones(calibrated_evidence):
