@@ -36,7 +36,7 @@ study: $(STAMP)
 	$(BIN)/tea-cosim study --fast $(FAST) $(if $(SEED),--set seed=$(SEED)) $(if $(TRIALS),--set n_trials=$(TRIALS))
 
 fmu: $(STAMP)
-	$(BIN)/tea-cosim fmu build
+	$(BIN)/tea-cosim fmu build --model all
 
 fmu-check: $(STAMP)
 	$(BIN)/tea-cosim fmu check

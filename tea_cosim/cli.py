@@ -35,7 +35,14 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # the shell's 128 + SIGINT, 128 + 
 def _fmu_build(args):
     from .modelica import build_fmu
 
-    path = build_fmu(source_dir=args.source, out=args.out)
+    from .modelica.build import LARGE_ANGLE_MODEL_NAME, MODEL_NAME, large_angle_fmu_path
+
+    if args.model == "all":
+        # both plants share the package sources, so a change to any .mo file makes both stale
+        for name, out in ((MODEL_NAME, args.out), (LARGE_ANGLE_MODEL_NAME, large_angle_fmu_path())):
+            print(f"built {build_fmu(source_dir=args.source, out=out, model_name=name)}")
+        return
+    path = build_fmu(source_dir=args.source, out=args.out, model_name=args.model)
     print(f"built {path}")
 
 
@@ -295,6 +302,8 @@ def build_parser():
                            epilog="example: tea-cosim fmu build --out /tmp/LeafOnBranch.fmu")
     b.add_argument("--source", default=None, help="Modelica package folder (default fmus/TeaPlucking)")
     b.add_argument("--out", default=None, help="output FMU path (default fmus/LeafOnBranch.fmu)")
+    b.add_argument("--model", default="TeaPlucking.LeafOnBranch",
+                   help="the model to build, or 'all' for the study's plant and fmus/LeafOnBranchLargeAngle.fmu")
     b.set_defaults(func=_fmu_build)
     c = fmu_sub.add_parser("check", help="fail when the FMU is missing, invalid or stale",
                            epilog="example: tea-cosim fmu check || tea-cosim fmu build")

@@ -11,7 +11,9 @@ The paper's teachers and leaves are not public, so everything that stands in for
 Two worlds ship. ``"calibrated"`` (the default) is the parameter set :func:`tea_cosim.calibration.calibrate`
 fitted to what the paper reports about its inputs, stored with its residuals, seeds and date in
 ``tea_cosim/data/worlds/calibrated.json``. ``"felt_force"`` is the study's first world, kept by name for
-comparison: its teachers pull to a felt force, so the lift shrinks with k, against the paper.
+comparison: its teachers pull to a felt force, so the lift shrinks with k, against the paper. ``"large_angle"`` is
+the calibration's best fit on the large-rotation petiole (``fmus/LeafOnBranchLargeAngle.fmu``), for use with that
+plant.
 
 Examples
 --------
@@ -290,7 +292,7 @@ def _stored(name):
 
 
 #: The worlds that can be named.
-WORLD_NAMES = ("calibrated", "felt_force", "uncalibrated")
+WORLD_NAMES = ("calibrated", "felt_force", "uncalibrated", "large_angle")
 
 
 def get_world(world=None):

@@ -38,6 +38,8 @@ __all__ = [
     "build_inputs",
     "CFLAGS",
     "MODEL_NAME",
+    "LARGE_ANGLE_MODEL_NAME",
+    "large_angle_fmu_path",
     "INTERNAL_STEP_DEFAULT",
     "INTERNAL_STEP_MIN",
     "MAX_SUBSTEPS",
@@ -45,6 +47,8 @@ __all__ = [
 
 MODEL_NAME = "TeaPlucking.LeafOnBranch"
 MODEL_IDENTIFIER = "LeafOnBranch"
+#: The same leaf with the large-rotation petiole (``Components.PetioleLargeAngle``).
+LARGE_ANGLE_MODEL_NAME = "TeaPlucking.LeafOnBranchLargeAngle"
 #: Fixed step of the FMU's internal RK4 (s): the node's fast axial mode is near 160 Hz, so 0.5 ms keeps
 #: omega*h below 0.6 and the slip law's time constant above 1.5 steps. It is also the largest step allowed:
 #: larger ones leave the RK4 stability region at the corners of the parameter bounds.
@@ -90,6 +94,11 @@ def _repo_root():
 def default_source_dir():
     """Folder of the Modelica package (``$TEA_COSIM_MODELICA`` or ``<repo>/fmus/TeaPlucking``)."""
     return Path(os.environ.get("TEA_COSIM_MODELICA", _repo_root() / "fmus" / "TeaPlucking"))
+
+
+def large_angle_fmu_path():
+    """Path of the large-rotation petiole's plant (``<repo>/fmus/LeafOnBranchLargeAngle.fmu``)."""
+    return _repo_root() / "fmus" / "LeafOnBranchLargeAngle.fmu"
 
 
 def default_fmu_path():
