@@ -221,23 +221,32 @@ class Teaching:
     n_low, n_high, n_heldout : int
         Demonstrations of the soft and stiff groups and held out at intermediate stiffness (the paper's 9 and
         14; 10 held out).
+    world : str
+        Whose teachers and leaves (:func:`tea_cosim.world.get_world`): the calibrated world by default.
     """
 
-    def __init__(self, n_low=9, n_high=14, n_heldout=10):
+    def __init__(self, n_low=9, n_high=14, n_heldout=10, world="calibrated"):
         for name, v in (("n_low", n_low), ("n_high", n_high), ("n_heldout", n_heldout)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 2:
                 raise InputError(f"Parameter `{name}`: expected a whole number >= 2, got {v!r}")
+        from .world import get_world
+
+        get_world(world)  # fail here, not in a worker, on an unknown name
         self.n_low, self.n_high, self.n_heldout = int(n_low), int(n_high), int(n_heldout)
+        self.world = str(world)
 
     def __call__(self, seed):
-        from .experiment import get_cosimulation
-        from .teacher import teach_default_set
+        from dataclasses import replace
 
-        return teach_default_set(get_cosimulation(), random_state=seed, n_low=self.n_low, n_high=self.n_high,
-                                 n_heldout=self.n_heldout)
+        from .experiment import get_cosimulation
+        from .world import get_world, teach
+
+        w = replace(get_world(self.world), n_low=self.n_low, n_high=self.n_high, n_mid=self.n_heldout)
+        return teach(w, seed=seed, cosim=get_cosimulation())
 
     def __repr__(self):
-        return f"Teaching(n_low={self.n_low}, n_high={self.n_high}, n_heldout={self.n_heldout})"
+        return (f"Teaching(n_low={self.n_low}, n_high={self.n_high}, n_heldout={self.n_heldout}, "
+                f"world={self.world!r})")
 
 
 # ------------------------------------------------------------------------------------------------ evidence
