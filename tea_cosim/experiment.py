@@ -193,7 +193,16 @@ def _leaf_trials(model, strategies, population, setup, seed, index, keep_records
     }
     stop = setup.stop_condition
     for strategy in strategies:
-        motion = strategy(model, m.stiffness)
+        try:
+            motion = strategy(model, m.stiffness)
+            no_motion = None
+        except InputError as exc:
+            # the law gives no motion for this measured k (too short or too long): the robot does not pluck, and
+            # the leaf stays on; the trial is recorded, with why, instead of ending the experiment
+            from .motion import Motion
+
+            motion = Motion(np.array([0.0, 0.1]), np.zeros((2, 3)), float(m.stiffness), strategy.name, True)
+            no_motion = f"no motion: {exc}"
         try:
             record = cosim.run(motion.reference(), leaf=leaf.parameters,
                                random_state=np.random.default_rng(sensor_ss), stop=stop)
@@ -201,6 +210,8 @@ def _leaf_trials(model, strategies, population, setup, seed, index, keep_records
             raise CoSimulationError(f"leaf {index}, strategy {strategy.name}: {exc}", exc.record) from exc
         row = dict(base, strategy=strategy.name)
         row.update(trial_summary(record, motion))
+        if no_motion is not None:
+            row["stop_reason"] = no_motion
         result.rows.append(row)
         if keep_records:
             result.motions[strategy.name] = motion

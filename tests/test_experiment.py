@@ -365,3 +365,21 @@ def test_the_teachers_pull_scaling_is_a_factor_that_may_be_negative(model):
     assert {"teacher_pull_exponent = -0.05", "teacher_pull_exponent = 0.3"} <= labels
     with pytest.raises(InputError, match="levels of 'grip_force' must be finite and positive"):
         sensitivity_study(model, 2, factors={"grip_force": (-1.0,)})
+
+
+def test_a_measured_k_the_law_cannot_serve_is_a_recorded_failure_not_a_crash(model, monkeypatch):
+    """A sensor far off gives a k for which the law has no motion (T beyond its bounds): no pluck, no crash."""
+    import tea_cosim.experiment as experiment
+
+    real = experiment._measure
+
+    def far_off(cosim, population, setup, seed, index):
+        leaf, m, attempt, ss = real(cosim, population, setup, seed, index)
+        from dataclasses import replace as _replace
+
+        return leaf, _replace(m, stiffness=1e12), attempt, ss
+
+    monkeypatch.setattr(experiment, "_measure", far_off)
+    table = experiment.run_trials(model, 1, strategies=("probabilistic",), seed=0)
+    row = table.iloc[0]
+    assert row["outcome"] == "failure" and row["stop_reason"].startswith("no motion: Parameter `k`")
