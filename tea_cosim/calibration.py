@@ -723,6 +723,9 @@ FREE_PARAMETERS = (
                   "how fast they lift is not reported; sets the final Z and the share of tension in the break (D1)"),
     FreeParameter("teacher__lift_rate_exponent", "1", (-1.2, 0.3), False,
                   "how the lift rate changes with k; sets whether Z grows with k (D1-z)"),
+    FreeParameter("teacher__reaction_time", "s", (0.08, 0.4), False,
+                  "how long a person goes on after the snap is not reported; it adds to every taught T alike and so "
+                  "sets the law's offset against its exponent (T3)"),
     FreeParameter("teacher__foreshortening_compensation", "1", (0.0, 1.0), False,
                   "how closely a person's hand follows the folding petiole's tip down; what is not followed "
                   "stretches the petiole by k x L (1 - sin theta / theta) (D1-z, teaching without tearing)"),
