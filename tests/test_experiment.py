@@ -368,18 +368,15 @@ def test_the_teachers_pull_scaling_is_a_factor_that_may_be_negative(model):
 
 
 def test_a_measured_k_the_law_cannot_serve_is_a_recorded_failure_not_a_crash(model, monkeypatch):
-    """A sensor far off gives a k for which the law has no motion (T beyond its bounds): no pluck, no crash."""
+    """When the law has no motion for the measured k (T beyond its bounds), the leaf is not plucked; no crash."""
     import tea_cosim.experiment as experiment
+    from tea_cosim.errors import InputError
+    from tea_cosim.motion import PluckingModel
 
-    real = experiment._measure
+    def refuse(self, k):
+        raise InputError(f"Parameter `k`: the law gives T = 1e+09 steps at k = {k:g} N/m")
 
-    def far_off(cosim, population, setup, seed, index):
-        leaf, m, attempt, ss = real(cosim, population, setup, seed, index)
-        from dataclasses import replace as _replace
-
-        return leaf, _replace(m, stiffness=1e12), attempt, ss
-
-    monkeypatch.setattr(experiment, "_measure", far_off)
+    monkeypatch.setattr(PluckingModel, "motion_time", refuse)
     table = experiment.run_trials(model, 1, strategies=("probabilistic",), seed=0)
     row = table.iloc[0]
     assert row["outcome"] == "failure" and row["stop_reason"].startswith("no motion: Parameter `k`")

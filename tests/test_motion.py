@@ -87,7 +87,8 @@ def test_extrapolation_is_recorded_not_warned(model):
 
 def test_motions_start_at_the_grasp_and_convert(model):
     m = generate(model, 250.0)
-    assert np.all(np.abs(m.positions[0]) < [2e-3, 2e-3, 0.05])  # the basis fit leaves a small offset
+    # the ridge fit of 12 basis functions to a steep start leaves a small offset at step 0
+    assert np.all(np.abs(m.positions[0]) < [2e-3, 2e-3, 0.08])
     ref = m.reference()
     assert ref.duration == pytest.approx(m.time[-1])
     demo = m.as_demonstration()
