@@ -17,6 +17,14 @@ __all__ = ["motion_time_figure", "displacement_figure", "rendering_figure", "mea
 _COLOURS = {"low": "tab:blue", "mid": "tab:green", "high": "tab:red"}
 
 
+def _plain_log_x(ax):
+    """Plain numbers on a logarithmic k axis (matplotlib's minor labels overlap there)."""
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def _groups(evidence):
     return {"low": evidence.group("low"), "mid": evidence.group("mid"), "high": evidence.group("high")}
 
@@ -51,6 +59,7 @@ def motion_time_figure(evidence):
         ax.plot(grid, PAPER_LAW.predict(grid), "k--", lw=2, label="paper, eq. (10)")
     ax.set(xscale="log", xlabel="measured stiffness k (N/m)", ylabel="motion time T (10 Hz steps)",
            title="Motion time against stiffness (simulated teachers)")
+    _plain_log_x(ax)
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
@@ -76,6 +85,7 @@ def displacement_figure(evidence):
         axes[2].scatter(k, 100 * f[:, 1], s=14, color=_COLOURS[g])
     for ax, label in zip(axes, ("final |theta_X| (rad)", "final sqrt(Y^2+Z^2) (cm)", "final Z (cm)")):
         ax.set(xscale="log", xlabel="k (N/m)", ylabel=label)
+        _plain_log_x(ax)
     axes[0].legend(fontsize=8)
     fig.suptitle("Taught final displacements against stiffness (simulated)")
     fig.tight_layout()
