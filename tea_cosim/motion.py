@@ -387,54 +387,61 @@ class NonProbabilistic(Strategy):
         return model.render(mean_combination([model.low, model.high], model.activations(k)), T)
 
 
-class WithoutRotation(Strategy):
-    """The proposal's Y and Z with no rotation (the paper's "Y + Z")."""
+class _Stripped(Strategy):
+    """A proposal's motion with some DoFs held at 0 (the paper's "Y + Z" and "Z" comparisons)."""
+
+    _zeroed = ()
+
+    def __init__(self, proposal=None):
+        self.proposal = Probabilistic() if proposal is None else proposal
+
+    def positions(self, model, k, T):
+        """The proposal's positions with the stripped DoFs set to 0.
+
+        Parameters
+        ----------
+        model : PluckingModel
+        k : float
+            Measured stiffness (N/m).
+        T : int
+            Motion time (10 Hz steps).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
+        pos = self.proposal.positions(model, k, T)
+        pos[:, list(self._zeroed)] = 0.0
+        return pos
+
+    def __repr__(self):
+        return f"{type(self).__name__}(proposal={self.proposal!r})"
+
+
+class WithoutRotation(_Stripped):
+    """The proposal's Y and Z with no rotation (the paper's "Y + Z").
+
+    Parameters
+    ----------
+    proposal : Strategy, optional
+        Whose motion is stripped of its rotation; :class:`Probabilistic` by default.
+    """
 
     name = "y_z"
-
-    def positions(self, model, k, T):
-        """The :class:`Probabilistic` positions with theta_x set to 0.
-
-        Parameters
-        ----------
-        model : PluckingModel
-        k : float
-            Measured stiffness (N/m).
-        T : int
-            Motion time (10 Hz steps).
-
-        Returns
-        -------
-        numpy.ndarray, shape (T, 3)
-        """
-        pos = Probabilistic().positions(model, k, T)
-        pos[:, 2] = 0.0
-        return pos
+    _zeroed = (2,)
 
 
-class VerticalOnly(Strategy):
-    """The proposal's Z alone (the paper's "Z": Kakitsumi-like)."""
+class VerticalOnly(_Stripped):
+    """The proposal's Z alone (the paper's "Z": Kakitsumi-like).
+
+    Parameters
+    ----------
+    proposal : Strategy, optional
+        Whose motion is stripped of Y and rotation; :class:`Probabilistic` by default.
+    """
 
     name = "z"
-
-    def positions(self, model, k, T):
-        """The :class:`Probabilistic` positions with y and theta_x set to 0.
-
-        Parameters
-        ----------
-        model : PluckingModel
-        k : float
-            Measured stiffness (N/m).
-        T : int
-            Motion time (10 Hz steps).
-
-        Returns
-        -------
-        numpy.ndarray, shape (T, 3)
-        """
-        pos = Probabilistic().positions(model, k, T)
-        pos[:, [0, 2]] = 0.0
-        return pos
+    _zeroed = (0, 2)
 
 
 class Contextual(Strategy):

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from .errors import InputError, SolverError
-from .motion import NonProbabilistic, PluckingModel, Strategy, _prepare
+from .motion import NonProbabilistic, PluckingModel, Strategy, VerticalOnly, WithoutRotation, _prepare
 from .promp import (PRODUCTS, ProMP, combine, combined_trajectory, default_width, normalized_gaussian_basis,
                     trajectory_product)
 from .timing import FAMILIES, ExtrapolationWarning, activations_for, fit_all
@@ -176,7 +176,7 @@ class ProductProbabilistic(Strategy):
         return f"{type(self).__name__}(product={self.product!r}, noise_var={self.noise_var:g})"
 
 
-class ProductWithoutRotation(ProductProbabilistic):
+class ProductWithoutRotation(WithoutRotation):
     """Y + Z: :class:`ProductProbabilistic` with theta_x set to 0.
 
     Parameters
@@ -186,29 +186,11 @@ class ProductWithoutRotation(ProductProbabilistic):
         Relative observation noise of the trajectory product.
     """
 
-    name = "y_z"
-
-    def positions(self, model, k, T):
-        """The proposal's positions with theta_x set to 0.
-
-        Parameters
-        ----------
-        model : tea_cosim.motion.PluckingModel
-        k : float
-            Measured stiffness (N/m).
-        T : int
-            Motion time (10 Hz steps).
-
-        Returns
-        -------
-        numpy.ndarray, shape (T, 3)
-        """
-        pos = super().positions(model, k, T)
-        pos[:, 2] = 0.0
-        return pos
+    def __init__(self, product="weight", noise_var=1e-4):
+        super().__init__(ProductProbabilistic(product, noise_var))
 
 
-class ProductVerticalOnly(ProductProbabilistic):
+class ProductVerticalOnly(VerticalOnly):
     """Z: :class:`ProductProbabilistic` with y and theta_x set to 0.
 
     Parameters
@@ -218,26 +200,8 @@ class ProductVerticalOnly(ProductProbabilistic):
         Relative observation noise of the trajectory product.
     """
 
-    name = "z"
-
-    def positions(self, model, k, T):
-        """The proposal's positions with y and theta_x set to 0.
-
-        Parameters
-        ----------
-        model : tea_cosim.motion.PluckingModel
-        k : float
-            Measured stiffness (N/m).
-        T : int
-            Motion time (10 Hz steps).
-
-        Returns
-        -------
-        numpy.ndarray, shape (T, 3)
-        """
-        pos = super().positions(model, k, T)
-        pos[:, [0, 2]] = 0.0
-        return pos
+    def __init__(self, product="weight", noise_var=1e-4):
+        super().__init__(ProductProbabilistic(product, noise_var))
 
 
 def strategies_for(settings=DEFAULT_SETTINGS):
