@@ -59,6 +59,9 @@ __all__ = [
     "check_world",
     "check_world_seeds",
     "objective_terms",
+    "POOLED_TERMS",
+    "exponent_identifiability",
+    "law_over_seeds",
     "calibrate",
     "CalibrationResult",
     "designed_motions",
@@ -70,7 +73,7 @@ __all__ = [
 ]
 
 #: Version of the targets and the objective; stored with every calibrated world.
-CALIBRATION_VERSION = 1
+CALIBRATION_VERSION = 2
 
 
 # ------------------------------------------------------------------------------------------------ evidence
@@ -362,25 +365,28 @@ def _t3_span(ev):
                       f"gap {biggest:.2f} in ln k (<= {MAX_LN_GAP}); {n_mid} intermediate (>= {MIN_MID})"}
 
 
+def _fit_families(k, T):
+    fitted = {}
+    for family in FAMILIES:
+        try:
+            fitted[family] = fit_timing(k, T, family, n_bootstrap=0)
+        except TeaCosimError:
+            continue
+    return fitted
+
+
 def _fits(ev):
     cache = getattr(ev, "_fits", None)
     if cache is None:
         demos = ev.group("all")
         k = np.array([d.stiffness for d in demos])
         T = np.array([d.motion_time for d in demos], dtype=float)
-        fitted = {}
-        for family in FAMILIES:
-            try:
-                fitted[family] = fit_timing(k, T, family, n_bootstrap=0)
-            except TeaCosimError:
-                continue
-        cache = (k, T, fitted)
+        cache = (k, T, _fit_families(k, T))
         ev._fits = cache
     return cache
 
 
-def _t3_law(ev):
-    k, T, fitted = _fits(ev)
+def _law_ratio(k, T, fitted):
     best = min(m.mse for m in fitted.values())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ExtrapolationWarning)
@@ -392,14 +398,90 @@ def _t3_law(ev):
             "detail": f"MSE of eq. (10) {law:.1f} vs best ({winner}) {best:.1f} steps^2 over {k.size} demonstrations"}
 
 
-def _t3_exponent(ev):
-    _, _, fitted = _fits(ev)
+def _exponent(fitted):
     if "binomial_power" not in fitted:
         return {"value": float("nan"), "holds": False, "shortfall": 1.0, "detail": "binomial power did not converge"}
     b = float(fitted["binomial_power"].coefficients["b"])
     short = max(0.0, 0.17 - b) / 0.1 + max(0.0, b - 0.38) / 0.1
     return {"value": b, "holds": 0.15 <= b <= 0.40, "shortfall": short,
             "detail": f"binomial power fit {fitted['binomial_power'].formula}"}
+
+
+def _t3_law(ev):
+    k, T, fitted = _fits(ev)
+    return _law_ratio(k, T, fitted)
+
+
+def _t3_exponent(ev):
+    return _exponent(_fits(ev)[2])
+
+
+def exponent_identifiability(k, T, n_synthetic=200, band=(0.15, 0.40), random_state=0):
+    """How often one teaching like this one would give a binomial-power exponent in ``band`` if eq. (10) held exactly.
+
+    Synthetic teachings keep the taught stiffnesses and follow eq. (10) exactly, with this teaching's own
+    scatter: relative residuals about its best-fitting family, resampled with replacement
+    (``T* = law(k) (1 + r*)``). The share whose fitted ``b`` lies in ``band`` is the most T3-exponent can pass
+    at this scatter, whatever the world's T(k) is: it says whether one teaching can pin the exponent down.
+
+    Parameters
+    ----------
+    k : array_like, shape (n,)
+        Measured stiffness of each taught demonstration (N/m), > 0.
+    T : array_like, shape (n,)
+        Its motion time (steps).
+    n_synthetic : int
+        Synthetic teachings.
+    band : (float, float)
+        The exponent's tolerance (T3-exponent's by default).
+    random_state : int or numpy.random.Generator
+        Source of the resampling.
+
+    Returns
+    -------
+    dict
+        ``share_in_band`` (of the synthetic fits that converged), ``b_quantiles`` (10, 50, 90 %),
+        ``relative_scatter`` (standard deviation of the relative residuals), ``n_converged`` and ``b`` (the
+        synthetic exponents, an array of shape (n_converged,)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> k = np.geomspace(20, 500, 30)
+    >>> out = exponent_identifiability(k, 14.3 * k**0.275 - 18.6, n_synthetic=20)
+    >>> out["share_in_band"]  # no scatter: every synthetic teaching recovers b = 0.275
+    1.0
+    """
+    k = np.asarray(k, dtype=float)
+    T = np.asarray(T, dtype=float)
+    if k.ndim != 1 or k.shape != T.shape or k.size < 4:
+        raise InputError(f"Parameter `k`: expected two 1-D arrays of the same length >= 4, got shapes {k.shape}, "
+                         f"{T.shape}")
+    if not (np.all(np.isfinite(k)) and np.all(np.isfinite(T)) and np.all(k > 0)):
+        raise InputError("Parameter `k`: stiffness must be finite and > 0 and T finite")
+    if not isinstance(n_synthetic, (int, np.integer)) or n_synthetic < 1:
+        raise InputError(f"Parameter `n_synthetic`: expected a whole number >= 1, got {n_synthetic!r}")
+    rng = as_generator(random_state, allow_none=False)
+    fitted = _fit_families(k, T)
+    if not fitted:
+        raise InputError("Parameter `T`: no timing family could be fitted to these data")
+    best = min(fitted.values(), key=lambda m: m.mse)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExtrapolationWarning)
+        relative = T / best.predict(k) - 1.0
+        law = PAPER_LAW.predict(k)
+    bs = []
+    for _ in range(int(n_synthetic)):
+        synthetic = law * (1.0 + rng.choice(relative, size=k.size, replace=True))
+        try:
+            bs.append(float(fit_timing(k, synthetic, "binomial_power", n_bootstrap=0).coefficients["b"]))
+        except TeaCosimError:
+            continue
+    bs = np.array(bs)
+    share = float(np.mean((bs >= band[0]) & (bs <= band[1]))) if bs.size else float("nan")
+    return {"share_in_band": share, "b_quantiles": tuple(float(q) for q in np.quantile(bs, [0.1, 0.5, 0.9]))
+            if bs.size else (float("nan"),) * 3, "relative_scatter": float(np.std(relative)),
+            "n_converged": int(bs.size), "b": bs}
 
 
 def _welch_ratio(high, low):
@@ -639,6 +721,49 @@ def check_world_seeds(world=None, seeds=range(10), cosim=None, n_measure=40, n_m
     return summary, long
 
 
+def law_over_seeds(world=None, seeds=range(10), cosim=None, n_synthetic=200):
+    """The motion-time law over several teachings: each teaching's exponent, and the world's own over them all.
+
+    One teaching's binomial-power exponent scatters from seed to seed (:func:`exponent_identifiability`); the
+    fit over the pooled demonstrations of every seed is the world's T(k) itself.
+
+    Parameters
+    ----------
+    world : str or World, optional
+    seeds : iterable of int
+        Teach seeds (the same teachings as :func:`check_world` at those seeds).
+    cosim : tea_cosim.cosim.CoSimulation, optional
+    n_synthetic : int
+        Synthetic teachings per seed for :func:`exponent_identifiability`.
+
+    Returns
+    -------
+    (dict, pandas.DataFrame)
+        The pooled fit (``b``, ``formula``, ``law_mse_ratio``: eq. (10)'s MSE over the best family's,
+        ``n_demonstrations``), and one row per seed: ``seed``, ``b``, ``holds`` (b in T3-exponent's band),
+        ``share_in_band`` (the most that band can pass at the seed's scatter), ``relative_scatter``.
+    """
+    from .cosim import CoSimulation
+
+    cosim = CoSimulation() if cosim is None else cosim
+    rows, ks, Ts = [], [], []
+    for s in seeds:
+        ev = gather_evidence(world, int(s), cosim, n_measure=0, n_mechanisms=0, learn=False, population_draw=1)
+        k, T, fitted = _fits(ev)
+        ident = exponent_identifiability(k, T, n_synthetic=n_synthetic, random_state=int(s))
+        b = _exponent(fitted)
+        rows.append({"seed": int(s), "b": b["value"], "holds": b["holds"], "share_in_band": ident["share_in_band"],
+                     "relative_scatter": ident["relative_scatter"]})
+        ks.append(k)
+        Ts.append(T)
+    k, T = np.concatenate(ks), np.concatenate(Ts)
+    fitted = _fit_families(k, T)
+    b = _exponent(fitted)
+    pooled = {"b": b["value"], "formula": b["detail"], "law_mse_ratio": _law_ratio(k, T, fitted)["value"],
+              "n_demonstrations": int(k.size)}
+    return pooled, pd.DataFrame(rows)
+
+
 def conflict_scan(world=None, parameter="teacher__foreshortening_compensation", values=(1.0, 0.8, 0.6, 0.4),
                   seed=0, cosim=None, targets=("D1-z", "D1-theta", "T1-high", "T2")):
     """How targets and the teachers' discards move as one parameter is varied: the evidence of a conflict.
@@ -732,6 +857,9 @@ FREE_PARAMETERS = (
     FreeParameter("population__ranges__petioleBendingStrength__mature", "N m", (1.5e-3, 2.5e-2), True,
                   "a mature petiole's base strength in bending is not measured (1-2.5 mm thick petioles span "
                   "this); sets how far a stiff branch's leaf must be turned (T2, D1-theta)"),
+    FreeParameter("population__ranges__petioleFractureTime__young", "s", (0.05, 0.4), False,
+                  "how long a young petiole must carry its breaking load before it parts is not measured; it adds "
+                  "to the soft branches' motion times more than to the stiff ones' (T1-low, the law's offset)"),
     FreeParameter("population__ranges__petioleLength__mature", "m", (0.02, 0.035), False,
                   "how far from the node the fingers hold a mature leaf is not reported; sets the sideways motion "
                   "of stiff branches (D1-translation)"),
@@ -759,12 +887,46 @@ def _vector_to_world(base, x, free):
 MAX_DISCARD_SHARE = 0.25
 
 
-def objective_terms(world, seeds=(0, 1), cosim=None, measure=None, n_mechanisms=12):
+def _seed_terms(world, seed, cosim, measure, n_mechanisms):
+    """One teach seed's shortfalls, and its taught (k, T) for the pooled terms."""
+    from .cosim import CoSimulation
+
+    taught = [t for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
+    try:
+        # generous attempts: the share discarded is measured (below) rather than ending the evaluation
+        ev = gather_evidence(world, int(seed), CoSimulation() if cosim is None else cosim, n_measure=0,
+                             n_mechanisms=n_mechanisms, learn=False, population_draw=2000, measure=measure,
+                             max_attempts_per_demo=60)
+    except TeaCosimError:
+        return {"teaching": 10.0}, None
+    # an operator discards demonstrations that tore or slipped; a world where most do is not the paper's
+    n_kept = len(ev.group("all"))
+    lost = sum(ev.demos.discarded.values())
+    terms = {"teaching": max(0.0, lost / (lost + n_kept) - MAX_DISCARD_SHARE) / MAX_DISCARD_SHARE}
+    for t in taught:
+        terms[t.id] = float(t.measure(ev)["shortfall"])
+    k, T, _ = _fits(ev)
+    return terms, (k, T)
+
+
+def _seed_terms_in_worker(args):
+    return _seed_terms(*args)
+
+
+#: Terms of the objective measured on the taught demonstrations of all seeds together (see :func:`objective_terms`).
+POOLED_TERMS = ("T3-law pooled", "T3-exponent pooled")
+
+
+def objective_terms(world, seeds=(0, 1), cosim=None, measure=None, n_mechanisms=12, workers=1):
     """The calibration's objective at one world: the shortfall of each calibrated target, averaged over seeds.
 
     The taught demonstrations (T1-T3, D1, and how many of them the operator had to discard) and the designed
     motions on the plant (P1) enter; the measurement (M1) is verified by :func:`check_world` after the fit. No
     strategy, no combination and no experiment is run.
+
+    One teaching's binomial-power exponent is a noisy estimate (33 scattered times hardly pin down three
+    coefficients), so the law's shape also enters as it is over the pooled demonstrations of every seed
+    (:data:`POOLED_TERMS`): the world's own T(k), of which each teaching is a sample.
 
     Parameters
     ----------
@@ -772,35 +934,50 @@ def objective_terms(world, seeds=(0, 1), cosim=None, measure=None, n_mechanisms=
     seeds : sequence of int
         Teach seeds (common random numbers: the same seeds at every evaluation).
     cosim : tea_cosim.cosim.CoSimulation, optional
+        Used when ``workers`` is 1; each worker process makes its own.
     measure : callable, optional
         Stand-in for the robot's measurement while teaching (faster fits); see :func:`tea_cosim.world.teach`.
+        Must be picklable when ``workers`` > 1.
     n_mechanisms : int
         Population leaves for the designed motions (P1) per seed.
+    workers : int
+        Processes the seeds are spread over (1: in this process). The terms do not depend on it.
 
     Returns
     -------
     dict of str to float
-        Mean shortfall per target id (0 when met with margin); ``"teaching"`` grows with the share of discarded
-        demonstrations beyond :data:`MAX_DISCARD_SHARE`, and is 10 when a teaching failed.
+        Mean shortfall per target id (0 when met with margin) and the pooled terms; ``"teaching"`` grows with
+        the share of discarded demonstrations beyond :data:`MAX_DISCARD_SHARE`, and is 10 when a teaching failed.
     """
-    taught = [t for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
-    sums = {t.id: 0.0 for t in taught}
+    if not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InputError(f"Parameter `workers`: expected a whole number >= 1, got {workers!r}")
+    jobs = [(world, int(s), None, measure, n_mechanisms) for s in seeds]
+    if workers == 1 or len(jobs) == 1:
+        results = [_seed_terms(world, s, cosim, measure, n_mechanisms) for _, s, _, _, _ in jobs]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # forked workers share the loaded FMU library; results come back in seed order
+        with ProcessPoolExecutor(min(int(workers), len(jobs)), mp_context=multiprocessing.get_context("fork")) as ex:
+            results = list(ex.map(_seed_terms_in_worker, jobs))
+    taught = [t.id for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
+    sums = {tid: 0.0 for tid in taught}
     sums["teaching"] = 0.0
-    for s in seeds:
-        try:
-            # generous attempts: the share discarded is measured (below) rather than ending the evaluation
-            ev = gather_evidence(world, int(s), cosim, n_measure=0, n_mechanisms=n_mechanisms, learn=False,
-                                 population_draw=2000, measure=measure, max_attempts_per_demo=60)
-        except TeaCosimError:
-            sums["teaching"] += 10.0
-            continue
-        # an operator discards demonstrations that tore or slipped; a world where most do is not the paper's
-        n_kept = len(ev.group("all"))
-        lost = sum(ev.demos.discarded.values())
-        sums["teaching"] += max(0.0, lost / (lost + n_kept) - MAX_DISCARD_SHARE) / MAX_DISCARD_SHARE
-        for t in taught:
-            sums[t.id] += float(t.measure(ev)["shortfall"])
-    return {k: v / len(seeds) for k, v in sums.items()}
+    for terms, _ in results:
+        for key, value in terms.items():
+            sums[key] += value
+    out = {key: value / len(results) for key, value in sums.items()}
+    pooled = [kT for _, kT in results if kT is not None]
+    if pooled:
+        k = np.concatenate([kT[0] for kT in pooled])
+        T = np.concatenate([kT[1] for kT in pooled])
+        fitted = _fit_families(k, T)
+        out["T3-law pooled"] = _law_ratio(k, T, fitted)["shortfall"]
+        out["T3-exponent pooled"] = _exponent(fitted)["shortfall"]
+    else:
+        out.update({name: 1.0 for name in POOLED_TERMS})
+    return out
 
 
 @dataclass
@@ -832,7 +1009,7 @@ class CalibrationResult:
 
 
 def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_evaluations=60, cosim=None,
-              name="calibrated", measure=None, random_state=0, progress=None):
+              name="calibrated", measure=None, random_state=0, progress=None, workers=1):
     """Fit the free parameters of a world to the targets (Nelder-Mead on the squared shortfalls).
 
     Parameters
@@ -857,6 +1034,9 @@ def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_eva
         Seeds the initial simplex's perturbation, so a calibration is reproducible from it.
     progress : callable, optional
         Called as ``progress(evaluation, objective, values)`` after each evaluation.
+    workers : int
+        Processes each evaluation's seeds are spread over (see :func:`objective_terms`); the fit does not
+        depend on it.
 
     Returns
     -------
@@ -891,7 +1071,7 @@ def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_eva
 
     def f(x):
         world, values = _vector_to_world(w0, x, free)
-        terms = objective_terms(world, seeds, cosim, measure)
+        terms = objective_terms(world, seeds, cosim, measure, workers=workers)
         value = float(sum(v * v for v in terms.values()))
         history.append((values, value))
         if progress is not None:
@@ -904,7 +1084,7 @@ def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_eva
     best_values, best = min(history, key=lambda h: h[1])
     world, _ = _vector_to_world(w0, [math.log(best_values[p.name]) if p.log else best_values[p.name] for p in free],
                                 free)
-    terms = objective_terms(world, seeds, cosim, measure)
+    terms = objective_terms(world, seeds, cosim, measure, workers=workers)
     provenance = {
         "calibration_version": CALIBRATION_VERSION,
         "date": _dt.date.today().isoformat(),
@@ -919,6 +1099,10 @@ def calibrate(base=None, free=FREE_PARAMETERS, seeds=(0, 1), start=None, max_eva
                                      "why": p.why} for p in free},
         "optimizer": {"method": "Nelder-Mead", "message": str(res.message), "success": bool(res.success)},
         "history": [round(h[1], 6) for h in history],
+        # the command that repeats this fit (the same numbers: common random numbers, a seeded simplex)
+        "rerun": (f"tea-cosim calibrate --base {w0.name} --free {' '.join(p.name for p in free)} --seeds "
+                  f"{' '.join(str(s) for s in seeds)} --evaluations {int(max_evaluations)} --random-state "
+                  f"{random_state} --out {name}.json"),
     }
     from dataclasses import replace
 

@@ -24,7 +24,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import TeaCosimError
+from .errors import InputError, TeaCosimError
 
 __all__ = ["main", "build_parser"]
 
@@ -224,15 +224,24 @@ def _teach(args):
 
 
 def _check_world(args):
-    from .calibration import check_world
+    from .calibration import check_world, exponent_identifiability, gather_evidence
 
-    table = check_world(args.world, seed=args.seed, n_measure=args.measure, n_mechanisms=args.mechanisms)
+    evidence = gather_evidence(args.world, seed=args.seed, n_measure=args.measure, n_mechanisms=args.mechanisms)
+    table = check_world(evidence=evidence)
     width = max(len(i) for i in table["id"])
     for row in table.itertuples():
         mark = {True: "ok  ", False: "FAIL", None: "n/a "}[row.holds if row.holds is None else bool(row.holds)]
         if row.gives_way and not row.holds:
             mark = "GIVES WAY"
         print(f"{mark:<9} {row.id:<{width}}  {row.detail}")
+    # one teaching's exponent is a noisy estimate: say how noisy, so that a pass or a failure can be read
+    taught = evidence.group("all")
+    ident = exponent_identifiability([d.stiffness for d in taught], [d.motion_time for d in taught],
+                                     random_state=args.seed)
+    q10, q50, q90 = ident["b_quantiles"]
+    print(f"note: at this teaching's scatter ({100 * ident['relative_scatter']:.0f} % about its best fit), teachings "
+          f"that follow eq. (10) exactly give b in T3-exponent's band in {100 * ident['share_in_band']:.0f} % of "
+          f"cases (b from {q10:.2f} to {q90:.2f}, 10-90 %)")
     failed = [r.id for r in table.itertuples() if r.holds is not None and not bool(r.holds) and not r.gives_way]
     given = [r.id for r in table.itertuples() if r.gives_way and not r.holds]
     if failed:
@@ -246,8 +255,15 @@ def _calibrate(args):
     from .world import WORLD_DIR
 
     out = Path(args.out) if args.out else WORLD_DIR / "calibrated.json"
-    res = calibrate(args.base, seeds=tuple(args.seeds), max_evaluations=args.evaluations,
-                    random_state=args.random_state,
+    from .calibration import FREE_PARAMETERS
+
+    by_name = {p.name: p for p in FREE_PARAMETERS}
+    unknown = [n for n in (args.free or []) if n not in by_name]
+    if unknown:
+        raise InputError(f"Parameter `--free`: unknown {unknown}; expected names among {sorted(by_name)}")
+    free = tuple(by_name[n] for n in args.free) if args.free else FREE_PARAMETERS
+    res = calibrate(args.base, free=free, seeds=tuple(args.seeds), max_evaluations=args.evaluations,
+                    random_state=args.random_state, workers=args.workers,
                     progress=lambda i, v, x: print(f"  evaluation {i}: objective {v:.4g}", flush=True))
     res.world.write(out)
     print(f"objective {res.objective:.4g} after {len(res.history)} evaluations; wrote {out}")
@@ -384,6 +400,9 @@ def build_parser():
     ca.add_argument("--seeds", type=_seed, nargs="+", default=[0, 1], help="teach seeds of the objective")
     ca.add_argument("--evaluations", type=_positive_int, default=60, help="budget of objective evaluations")
     ca.add_argument("--random-state", type=_seed, default=0, help="seed of the initial simplex")
+    ca.add_argument("--free", nargs="+", default=None, metavar="NAME",
+                    help="free parameters to fit, by name (default: all of calibration.FREE_PARAMETERS)")
+    ca.add_argument("--workers", type=_positive_int, default=1, help="processes per evaluation (same result)")
     ca.add_argument("--out", default=None, help="world JSON to write (default: the package's calibrated world)")
     ca.set_defaults(func=_calibrate)
     return parser

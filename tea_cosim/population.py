@@ -200,6 +200,67 @@ class LeafPopulation:
                     return out
         raise InputError(f"Parameter `k_low`: the population rarely reaches [{k_low}, {k_high}] N/m")
 
+    def stratum_edges(self, n, k_low, k_high, n_reference=20000):
+        """Edges of ``n`` equally likely strata of the population's branch stiffness within ``[k_low, k_high]``.
+
+        The quantiles of k among the leaves of a reference draw that fall in the band, so that a leaf drawn from
+        stratum ``i`` is as likely as one from any other: an operator who spreads ``n`` demonstrations over a
+        band this way keeps the band's distribution of k (in expectation) and leaves no gaps by chance. The
+        reference draw has its own fixed seed, so the edges depend only on the population's parameters.
+
+        Parameters
+        ----------
+        n : int
+            Number of strata, >= 1.
+        k_low, k_high : float
+            The band (N/m), ``0 < k_low < k_high``.
+        n_reference : int
+            Leaves of the reference draw.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n + 1,)
+            Increasing edges from ``k_low`` to ``k_high`` (N/m).
+
+        Raises
+        ------
+        InputError
+            If the bounds are invalid, or fewer than ``n`` reference leaves fall in the band.
+
+        Examples
+        --------
+        >>> edges = LeafPopulation().stratum_edges(3, 30.0, 110.0)
+        >>> edges.shape, float(edges[0]), float(edges[-1])
+        ((4,), 30.0, 110.0)
+        """
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
+        if not (0 < k_low < k_high):
+            raise InputError(f"Parameter `k_low`: need 0 < k_low < k_high, got {k_low}, {k_high}")
+        k = _reference_stiffness(self, int(n_reference))
+        inside = k[(k >= k_low) & (k <= k_high)]
+        if inside.size < n:
+            raise InputError(f"Parameter `k_low`: the population rarely reaches [{k_low}, {k_high}] N/m "
+                             f"({inside.size} of {n_reference} reference leaves)")
+        edges = np.quantile(inside, np.linspace(0.0, 1.0, int(n) + 1))
+        edges[0], edges[-1] = k_low, k_high
+        return edges
+
     def to_dict(self):
         """The population's settings (for the record of a run)."""
         return asdict(self)
+
+
+_REFERENCE_CACHE = {}
+
+
+def _reference_stiffness(population, n):
+    """Branch stiffness of a fixed reference draw of ``n`` leaves (cached per population)."""
+    key = (repr(sorted(asdict(population).items())), n)
+    if key not in _REFERENCE_CACHE:
+        # a fixed seed of its own: strata must not depend on (or consume) the caller's random stream
+        leaves = population.draw(n, np.random.default_rng(np.random.SeedSequence([20261214, n])))
+        if len(_REFERENCE_CACHE) > 64:
+            _REFERENCE_CACHE.clear()
+        _REFERENCE_CACHE[key] = np.array([leaf.stiffness for leaf in leaves])
+    return _REFERENCE_CACHE[key]

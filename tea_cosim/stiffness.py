@@ -67,7 +67,7 @@ import numpy as np
 from ._validation import as_finite_array, check_positive
 from .cosim import CoSimulation, Reference, StopCondition
 from .errors import InputError, TeaCosimError
-from .robot import ForceSensing, Jaco2
+from .robot import Jaco2
 from .robot.sensing import as_generator
 
 __all__ = [
@@ -742,8 +742,8 @@ def population_study(cosim, n_branches, random_state, k_range=POPULATION_K_RANGE
 
 def _arm_with_noise(arm, scale):
     """A copy of ``arm``'s design whose per-tick torque noise is ``scale`` times its own (bias unchanged)."""
-    sensing = ForceSensing(noise_std=arm.sensing.noise_std * scale, bias_std=arm.sensing.bias_std,
-                           cutoff_hz=arm.sensing.cutoff_hz)
+    # replace, not rebuild: the firmware model's mass ratio and inertia compensation must carry over
+    sensing = replace(arm.sensing, noise_std=arm.sensing.noise_std * scale)
     return Jaco2(grasp_pose=arm.grasp_pose, dt_control=arm.dt_control, gains=arm.gains, servo=arm.servo,
                  compliance=arm.compliance, sensing=sensing, command_delay=arm.command_delay, backend=arm.backend)
 

@@ -39,7 +39,7 @@ from ._validation import as_generator
 from .population import LeafPopulation, static_stiffness
 
 __all__ = ["TeacherModel", "Person", "DemonstrationSet", "SimulatedTeacher", "YieldingReference", "teach_default_set",
-           "no_shear_offset", "arc_foreshortening", "PULL_MODES", "COORDINATIONS"]
+           "no_shear_offset", "arc_foreshortening", "PULL_MODES", "COORDINATIONS", "SPREADS"]
 
 def arc_foreshortening(theta, length):
     """How much nearer its base the tip of a petiole bent into an arc comes, ``L (1 - sin theta / theta)`` (m).
@@ -71,6 +71,8 @@ def arc_foreshortening(theta, length):
 #: How a simulated teacher pulls, and which sideways path it follows while turning.
 PULL_MODES = ("felt_force", "displacement")
 COORDINATIONS = ("small_angle", "arc")
+#: How the operator picks the taught branches within a band (see :meth:`SimulatedTeacher.teach`).
+SPREADS = ("random", "stratified")
 
 
 def no_shear_offset(theta, length, coordination="arc"):
@@ -444,7 +446,7 @@ class SimulatedTeacher:
         }
         return Demonstration.from_positions(pose, stiffness=k_measured, metadata=meta), record
 
-    def teach(self, cosim, n, k_low, k_high, random_state=None, max_attempts_per_demo=10):
+    def teach(self, cosim, n, k_low, k_high, random_state=None, max_attempts_per_demo=10, spread="random"):
         """``n`` clean demonstrations on leaves with branch stiffness in ``[k_low, k_high]``.
 
         The people take turns. Returns ``(demonstrations, n_discarded)``.
@@ -462,6 +464,11 @@ class SimulatedTeacher:
             Source of the leaves and of the demonstrations' randomness.
         max_attempts_per_demo : int
             Leaves tried in a row for one demonstration before giving up.
+        spread : {"random", "stratified"}
+            How the operator picks the branches: ``"random"``, any leaf of the band as the population offers it;
+            ``"stratified"``, demonstration ``i`` (and any leaf replacing a discarded one) from the ``i``-th of
+            ``n`` equally likely strata of the band (:meth:`~tea_cosim.population.LeafPopulation.stratum_edges`),
+            as an operator spreading the taught branches over the band would.
 
         Returns
         -------
@@ -475,12 +482,17 @@ class SimulatedTeacher:
         """
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
+        if spread not in SPREADS:
+            raise InputError(f"Parameter `spread`: expected one of {SPREADS}, got {spread!r}")
         rng = as_generator(random_state)
+        edges = (self.population.stratum_edges(int(n), k_low, k_high) if spread == "stratified"
+                 else np.array([k_low] * int(n) + [k_high]))
         demos, discarded = [], 0
         for i in range(int(n)):
             person = self.people[i % len(self.people)]
+            lo, hi = (edges[i], edges[i + 1]) if spread == "stratified" else (k_low, k_high)
             for _ in range(max_attempts_per_demo):
-                leaf = self.population.draw_in_range(1, k_low, k_high, rng)[0].parameters
+                leaf = self.population.draw_in_range(1, lo, hi, rng)[0].parameters
                 demo, _ = self.demonstrate(cosim, leaf, person, rng)
                 if demo is not None:
                     demos.append(demo)

@@ -13,7 +13,8 @@ fitted to what the paper reports about its inputs, stored with its residuals, se
 ``tea_cosim/data/worlds/calibrated.json``. ``"felt_force"`` is the study's first world, kept by name for
 comparison: its teachers pull to a felt force, so the lift shrinks with k, against the paper. ``"large_angle"`` is
 the calibration's best fit on the large-rotation petiole (``fmus/LeafOnBranchLargeAngle.fmu``), for use with that
-plant.
+plant. ``"calibration_start"`` is the world the stored calibrated world's fit started from (its provenance's
+``rerun`` command repeats that fit).
 
 Examples
 --------
@@ -33,7 +34,7 @@ from ._validation import as_generator
 from .errors import InputError
 from .population import LeafPopulation
 from .stiffness import StiffnessProcedure
-from .teacher import DEFAULT_K_RANGES, DemonstrationSet, SimulatedTeacher, TeacherModel
+from .teacher import DEFAULT_K_RANGES, SPREADS, DemonstrationSet, SimulatedTeacher, TeacherModel
 
 __all__ = ["World", "WORLD_NAMES", "WORLD_DIR", "DEFAULT_WORLD", "get_world", "teach", "GROUPS"]
 
@@ -78,6 +79,7 @@ class World:
     n_low: int = 9
     n_high: int = 14
     n_mid: int = 10
+    spread: str = "random"
     description: str = ""
     provenance: dict = field(default_factory=dict)
 
@@ -99,6 +101,8 @@ class World:
                 raise InputError(f"Parameter `{name}`: expected a whole number >= 2, got {v!r}")
         if not isinstance(self.n_mid, (int, np.integer)) or self.n_mid < 0:
             raise InputError(f"Parameter `n_mid`: expected a whole number >= 0, got {self.n_mid!r}")
+        if self.spread not in SPREADS:
+            raise InputError(f"Parameter `spread`: expected one of {SPREADS}, got {self.spread!r}")
 
     def with_parameters(self, **values):
         """A copy with some parameters changed, by dotted name.
@@ -185,7 +189,7 @@ class World:
             "population": _plain(asdict(self.population)),
             "procedure": _plain(asdict(self.procedure)),
             "k_bands": {g: list(self.k_bands[g]) for g in GROUPS},
-            "n_low": self.n_low, "n_high": self.n_high, "n_mid": self.n_mid,
+            "n_low": self.n_low, "n_high": self.n_high, "n_mid": self.n_mid, "spread": self.spread,
             "provenance": self.provenance,
         }
 
@@ -216,6 +220,8 @@ class World:
                 procedure=StiffnessProcedure(**data["procedure"]),
                 k_bands={g: tuple(v) for g, v in data["k_bands"].items()},
                 n_low=int(data["n_low"]), n_high=int(data["n_high"]), n_mid=int(data["n_mid"]),
+                # worlds stored before the operator's spread was a choice drew at random
+                spread=str(data.get("spread", "random")),
                 description=str(data.get("description", "")),
                 provenance=dict(data.get("provenance", {})),
             )
@@ -292,7 +298,7 @@ def _stored(name):
 
 
 #: The worlds that can be named.
-WORLD_NAMES = ("calibrated", "felt_force", "uncalibrated", "large_angle")
+WORLD_NAMES = ("calibrated", "felt_force", "uncalibrated", "large_angle", "calibration_start")
 
 
 def get_world(world=None):
@@ -373,7 +379,7 @@ def teach(world=None, seed=0, cosim=None, measure=None, max_attempts_per_demo=10
             out[group], discarded[group] = [], 0
             continue
         demos, lost = teacher.teach(cosim, n, *w.k_bands[group], random_state=rng,
-                                    max_attempts_per_demo=max_attempts_per_demo)
+                                    max_attempts_per_demo=max_attempts_per_demo, spread=w.spread)
         for d in demos:
             d.metadata["group"] = group
             d.metadata["world"] = w.name

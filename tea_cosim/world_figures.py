@@ -12,7 +12,7 @@ import numpy as np
 from .timing import FAMILIES, PAPER_LAW, ExtrapolationWarning, fit_timing
 
 __all__ = ["motion_time_figure", "displacement_figure", "rendering_figure", "measurement_figure",
-           "mechanisms_figure", "calibration_history_figure"]
+           "mechanisms_figure", "calibration_history_figure", "exponent_figure"]
 
 _COLOURS = {"low": "tab:blue", "mid": "tab:green", "high": "tab:red"}
 
@@ -200,5 +200,41 @@ def calibration_history_figure(world):
         ax.semilogy(np.arange(1, len(history) + 1), np.maximum(history, 1e-6), ".-")
     ax.set(xlabel="evaluation", ylabel="objective (sum of squared shortfalls)",
            title=f"Calibration of world {world.name!r}")
+    fig.tight_layout()
+    return fig
+
+
+def exponent_figure(identifiability, taught_b, band=(0.15, 0.40)):
+    """The binomial-power exponent of taught teachings beside what eq. (10) itself would give at their scatter.
+
+    Parameters
+    ----------
+    identifiability : dict
+        As :func:`tea_cosim.calibration.exponent_identifiability` returns it (its ``b``: synthetic exponents).
+    taught_b : dict of int to float
+        The exponent fitted to each teach seed's taught demonstrations.
+    band : (float, float)
+        T3-exponent's tolerance, shaded.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    b = np.asarray(identifiability["b"], dtype=float)
+    lo, hi = np.quantile(b, [0.01, 0.99]) if b.size else (0.0, 1.0)
+    values = np.array(list(taught_b.values()), dtype=float)
+    edges = np.linspace(min(lo, values.min(initial=lo)) - 0.05, max(hi, values.max(initial=hi)) + 0.05, 40)
+    ax.hist(np.clip(b, edges[0], edges[-1]), bins=edges, color="0.7",
+            label=f"eq. (10) exactly, at this scatter ({b.size} synthetic teachings)")
+    ax.axvspan(*band, color="tab:green", alpha=0.15, label=f"T3-exponent band {band[0]}-{band[1]}")
+    ax.axvline(0.275, color="k", ls="--", lw=1.5, label="paper: b = 0.275")
+    for seed, value in taught_b.items():
+        ax.axvline(value, color="tab:red", lw=1.2)
+        ax.text(value, ax.get_ylim()[1] * 0.92, f" {seed}", color="tab:red", fontsize=7)
+    ax.plot([], [], color="tab:red", label="our teachings (seed)")
+    ax.set(xlabel="fitted exponent b of T = a k^b + c", ylabel="synthetic teachings",
+           title=f"{100 * identifiability['share_in_band']:.0f} % of exact-law teachings fall in the band")
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return fig

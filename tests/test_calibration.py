@@ -175,7 +175,8 @@ def test_targets_hold_on_other_teach_seeds(cosim):
 def test_objective_sees_only_taught_targets(cosim):
     small = replace(get_world("calibrated"), n_low=3, n_high=3, n_mid=2)
     terms = objective_terms(small, seeds=(0,), cosim=cosim, n_mechanisms=2)
-    assert set(terms) == {t.id for t in TARGETS if t.calibrated and t.id[0] in "TDP"} | {"teaching"}
+    assert set(terms) == {t.id for t in TARGETS if t.calibrated and t.id[0] in "TDP"} | {"teaching"} | set(
+        calibration.POOLED_TERMS)
     assert all(v >= 0 for v in terms.values())
 
 

@@ -17,7 +17,8 @@ FAST_PARAMETERS = {
     "04_plucking_experiment.ipynb": {"n_monte_carlo": 24, "n_workers": 0, "sensitivity_leaves": 3,
                                      "sensitivity_levels": {"sensor_noise": [0.0, 3.0], "grip_force": [6.0],
                                                             "teacher_variability": [2.0], "step": [0.02]}},
-    "05_calibration.ipynb": {"n_measure": 8, "n_mechanisms": 4, "robust_seeds": [1], "conflict_values": [1.0, 0.5]},
+    "05_calibration.ipynb": {"n_measure": 8, "n_mechanisms": 4, "robust_seeds": [1], "conflict_values": [1.0, 0.5],
+                             "n_synthetic": 10},
     "06_claims.ipynb": {"n_teachings": 2, "n_leaves": 2, "n_low": 3, "n_high": 3, "n_heldout": 2, "n_workers": 0,
                         "cv_seeds": [0], "cv_grid": "fast", "grid_teachings": 1},
 }
