@@ -5,7 +5,8 @@ Prints a line per target, then one JSON object as the last line:
 "pooled_law": {...}, "exponent_ceiling": {...}, "seconds": s}``: ``pooled_law`` is the binomial power fit over the
 taught demonstrations of every seed together (the world's own T(k)); ``exponent_ceiling`` the median over seeds of
 the share of teachings that would put b in T3-exponent's band if eq. (10) held exactly at each seed's scatter.
-``--fast`` uses three seeds and fewer leaves.
+``--fast`` uses three seeds and fewer leaves; ``--held-out`` uses seeds 10-19, which the stored calibration did not
+fit on (its objective used seeds 0-9 with common random numbers, so those can flatter it).
 """
 
 import argparse
@@ -19,8 +20,10 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--world", default="calibrated")
     parser.add_argument("--fast", action="store_true")
+    parser.add_argument("--held-out", action="store_true", help="seeds 10-19 instead of 0-9")
     args = parser.parse_args()
-    seeds = list(range(3)) if args.fast else list(range(10))
+    first = 10 if args.held_out else 0
+    seeds = list(range(first, first + (3 if args.fast else 10)))
     t0 = time.perf_counter()
     summary, _ = check_world_seeds(args.world, seeds=seeds, n_measure=20 if args.fast else 60,
                                    n_mechanisms=10 if args.fast else 30)

@@ -9,6 +9,11 @@ measurement of section III-A, and the failure mechanisms of section V. Each such
 :func:`calibrate` fits the world's named free parameters (:data:`FREE_PARAMETERS`) to them with
 :func:`scipy.optimize.minimize`, seeded, over several teach seeds.
 
+One teaching's binomial-power exponent is a loose estimate: :func:`exponent_identifiability` measures how often
+teachings that follow eq. (10) *exactly*, at a teaching's own scatter, would put it in T3-exponent's band, and
+:func:`law_over_seeds` fits the law over the pooled demonstrations of many teachings (the world's own T(k)), which
+the objective also holds to the paper's law (:data:`POOLED_TERMS`).
+
 What is **never** a target: any plucking outcome of the strategies (Fig. 8, its counts or ranking), Table II, or
 anything computed from the probabilistic or mean combination's generated motions other than R1's timing. Those
 are what the study tests. This module does not import the experiment, the claims or the sweep, and the tests
@@ -420,8 +425,9 @@ def exponent_identifiability(k, T, n_synthetic=200, band=(0.15, 0.40), random_st
     """How often one teaching like this one would give a binomial-power exponent in ``band`` if eq. (10) held exactly.
 
     Synthetic teachings keep the taught stiffnesses and follow eq. (10) exactly, with this teaching's own
-    scatter: relative residuals about its best-fitting family, resampled with replacement
-    (``T* = law(k) (1 + r*)``). The share whose fitted ``b`` lies in ``band`` is the most T3-exponent can pass
+    scatter: each demonstration keeps its relative residual about the best-fitting family with a random sign
+    (``T*_i = law(k_i) (1 + v_i r_i)``, ``v_i = +-1``: a wild bootstrap, so scatter that grows with k stays
+    where it is). The share whose fitted ``b`` lies in ``band`` is the most T3-exponent can pass
     at this scatter, whatever the world's T(k) is: it says whether one teaching can pin the exponent down.
 
     Parameters
@@ -472,7 +478,7 @@ def exponent_identifiability(k, T, n_synthetic=200, band=(0.15, 0.40), random_st
         law = PAPER_LAW.predict(k)
     bs = []
     for _ in range(int(n_synthetic)):
-        synthetic = law * (1.0 + rng.choice(relative, size=k.size, replace=True))
+        synthetic = law * (1.0 + relative * rng.choice([-1.0, 1.0], size=k.size))
         try:
             bs.append(float(fit_timing(k, synthetic, "binomial_power", n_bootstrap=0).coefficients["b"]))
         except TeaCosimError:
@@ -571,6 +577,10 @@ MECHANISMS = {
 }
 
 
+#: The share of leaves the calibration aims at for each mechanism (P1 holds above one half).
+P1_AIM = 0.6
+
+
 def _p1(name):
     def measure(ev):
         m = ev.mechanisms
@@ -584,7 +594,8 @@ def _p1(name):
             frac = float((rows["event"] == "").mean())
         counts = {k: int(v) for k, v in rows["outcome"].value_counts().items()}
         events = {k: int(v) for k, v in rows["event"].replace("", "none").value_counts().items()}
-        return {"value": frac, "holds": frac > 0.5, "shortfall": _at_least(frac, 0.5, 0.5),
+        # the fit aims at a clear majority (0.6): the check runs on 40 leaves, whose share scatters by ~0.08
+        return {"value": frac, "holds": frac > 0.5, "shortfall": max(0.0, P1_AIM - frac) / 0.25,
                 "detail": f"{frac:.0%} of {len(rows)} leaves; outcomes {counts}; first events {events}"}
     return measure
 

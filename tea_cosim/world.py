@@ -64,6 +64,10 @@ class World:
         Branch-stiffness band (N/m) of each taught group, ``"low"``, ``"mid"`` and ``"high"``.
     n_low, n_high, n_mid : int
         Demonstrations per group (the paper's 9 and 14; ``n_mid`` held out at intermediate stiffness).
+    spread : {"random", "stratified"}
+        How the operator picks the branches within each band (see
+        :meth:`~tea_cosim.teacher.SimulatedTeacher.teach`); the paper does not say, and ``"random"`` can leave
+        a gap in k by chance.
     description : str
         One sentence on what sets this world apart.
     provenance : dict

@@ -220,7 +220,7 @@ def exponent_figure(identifiability, taught_b, band=(0.15, 0.40)):
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    fig, ax = plt.subplots(figsize=(8.6, 3.4))
     b = np.asarray(identifiability["b"], dtype=float)
     lo, hi = np.quantile(b, [0.01, 0.99]) if b.size else (0.0, 1.0)
     values = np.array(list(taught_b.values()), dtype=float)
@@ -235,6 +235,6 @@ def exponent_figure(identifiability, taught_b, band=(0.15, 0.40)):
     ax.plot([], [], color="tab:red", label="our teachings (seed)")
     ax.set(xlabel="fitted exponent b of T = a k^b + c", ylabel="synthetic teachings",
            title=f"{100 * identifiability['share_in_band']:.0f} % of exact-law teachings fall in the band")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return fig

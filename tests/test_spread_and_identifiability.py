@@ -156,3 +156,34 @@ def test_noise_scaling_keeps_the_rest_of_the_sensor_model():
 
 def test_the_module_lists_what_it_adds():
     assert {"exponent_identifiability", "POOLED_TERMS"} <= set(calibration.__all__)
+
+
+@pytest.mark.slow
+def test_the_stored_fit_starts_where_its_rerun_starts():
+    """The rerun command's first evaluation (the starting world itself) gives the stored history's first objective."""
+    from tea_cosim.calibration import _vector_to_world, FREE_PARAMETERS
+
+    prov = get_world("calibrated").provenance
+    start = get_world(prov["base"])
+    free = [p for p in FREE_PARAMETERS if p.name in prov["free_parameters"]]
+    x0 = [float(np.log(min(max(start.get_parameter(p.name), p.bounds[0]), p.bounds[1]))) if p.log else
+          min(max(start.get_parameter(p.name), p.bounds[0]), p.bounds[1]) for p in free]
+    world, _ = _vector_to_world(start, x0, free)
+    terms = objective_terms(world, seeds=prov["seeds"], workers=2)
+    assert sum(v * v for v in terms.values()) == pytest.approx(prov["history"][0], abs=2e-6)
+
+
+def test_the_exponent_figure_draws_the_band_the_paper_and_each_teaching():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from tea_cosim.world_figures import exponent_figure
+
+    k = np.geomspace(20, 500, 33)
+    noisy = (14.3 * k**0.275 - 18.6) * (1 + 0.15 * np.random.default_rng(2).standard_normal(k.size))
+    ident = exponent_identifiability(k, noisy, n_synthetic=30, random_state=0)
+    fig = exponent_figure(ident, {0: 0.27, 4: 0.61})
+    ax = fig.axes[0]
+    xs = sorted(round(float(line.get_xdata()[0]), 3) for line in ax.lines if len(line.get_xdata()))
+    assert xs == [0.27, 0.275, 0.61]
+    assert f"{100 * ident['share_in_band']:.0f} %" in ax.get_title()
