@@ -138,17 +138,10 @@ def calibrated_evidence(cosim):
     return gather_evidence("calibrated", seed=0, cosim=cosim, n_measure=60, n_mechanisms=24)
 
 
-#: Targets the calibrated world does not meet yet (the calibration's best fit on the large-angle petiole; see
-#: the README and notebook 05). The test fails if any other target fails, and if one of these starts to hold
-#: (then this set must shrink).
-KNOWN_OPEN = {"T3-exponent"}
-
-
-def test_the_calibrated_world_meets_its_targets_but_the_known_open_ones(calibrated_evidence):
+def test_the_calibrated_world_meets_its_targets(calibrated_evidence):
     table = check_world(evidence=calibrated_evidence)
     failed = set(table.loc[(table["holds"] != True) & ~table["gives_way"], "id"])  # noqa: E712 - None fails too
-    assert failed <= KNOWN_OPEN, table[table["id"].isin(failed - KNOWN_OPEN)][["id", "ours", "detail"]].to_string()
-    assert failed, "every target holds now: empty KNOWN_OPEN and say so in the README"
+    assert not failed, table[table["id"].isin(failed)][["id", "ours", "detail"]].to_string()
     # what gives way is said, with its reason, and is not fitted
     for tid in table.loc[table["gives_way"], "id"]:
         assert calibration.GIVES_WAY[tid] and not calibration.TARGET_BY_ID[tid].calibrated
@@ -160,14 +153,16 @@ def test_the_first_world_fails_what_the_review_found(cosim):
 
 
 @pytest.mark.slow
-def test_targets_hold_on_other_teach_seeds(cosim):
-    summary, long = check_world_seeds("calibrated", seeds=(3, 7), cosim=cosim, n_measure=30, n_mechanisms=12)
-    assert set(long["seed"]) == {3, 7}
-    # these hold on every teach seed; the others' pass counts over seeds 0-9 are in the README
-    # (benchmarks/check_world_seeds.py): the fit is not robust for them yet
-    # M1-error sits at 4.6-5.2 % (1 s of averaging on the softest branches): reported, not required per seed
-    robust = {"T1-high", "D1-translation", "R1-k1", "R1-k2", "M1-safe", "M1-cap", "P1-taught",
-              "P1-vertical", "P1-half"}
+def test_targets_hold_on_teach_seeds_the_fit_did_not_see(cosim):
+    # seeds 12 and 17 are outside the fit's seeds 0-9 (common random numbers there can flatter the fit)
+    # as many leaves as the benchmark: a share of 12 leaves scatters by 0.14
+    summary, long = check_world_seeds("calibrated", seeds=(12, 17), cosim=cosim, n_measure=30, n_mechanisms=30)
+    assert set(long["seed"]) == {12, 17}
+    # these hold on every held-out seed 10-19; the motion-time targets' pass counts (one teaching's law is a
+    # noisy estimate) are in the README (benchmarks/check_world_seeds.py --held-out)
+    # M1-error sits near 3-5 % (1 s of averaging on the softest branches): reported, not required per seed
+    robust = {"D1-theta", "D1-translation", "D1-z", "R1-k1", "R1-k2", "M1-safe", "M1-cap", "P1-taught",
+              "P1-diagonal", "P1-vertical", "P1-half"}
     bad = summary[(summary["passes"] < summary["seeds"]) & summary["id"].isin(robust)]
     assert bad.empty, long[long["id"].isin(bad["id"])][["seed", "id", "detail"]].to_string()
 
