@@ -187,3 +187,15 @@ def test_the_exponent_figure_draws_the_band_the_paper_and_each_teaching():
     xs = sorted(round(float(line.get_xdata()[0]), 3) for line in ax.lines if len(line.get_xdata()))
     assert xs == [0.27, 0.275, 0.61]
     assert f"{100 * ident['share_in_band']:.0f} %" in ax.get_title()
+
+
+def test_the_readme_gives_the_stored_fits_rerun_command():
+    from pathlib import Path
+
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    text = " ".join(readme.read_text().replace("\\\n", " ").split())
+    rerun = get_world("calibrated").provenance["rerun"]
+    core = rerun.split(" --out ")[0].replace("tea-cosim calibrate", "").strip()
+    head, seeds = core.split(" --seeds ")
+    assert head in text and seeds.split(" --evaluations")[0] in text
+    assert "--evaluations " + rerun.split("--evaluations ")[1].split()[0] in text
