@@ -246,8 +246,12 @@ def _check_world(args):
     given = [r.id for r in table.itertuples() if r.gives_way and not r.holds]
     if failed:
         raise TeaCosimError(f"{len(failed)} target(s) failed: {', '.join(failed)}")
-    note = f"; {', '.join(given)} give(s) way (tea_cosim.calibration.GIVES_WAY says why)" if given else ""
-    print(f"every other target holds in world {args.world or 'calibrated'!r} (seed {args.seed}){note}")
+    where = f"in world {args.world or 'calibrated'!r} (seed {args.seed})"
+    if given:
+        print(f"every other target holds {where}; {', '.join(given)} give(s) way "
+              "(tea_cosim.calibration.GIVES_WAY says why)")
+    else:
+        print(f"every target holds {where}")
 
 
 def _calibrate(args):
