@@ -53,6 +53,10 @@ class CoSimulationError(TeaCosimError):
         super().__init__(message)
         self.record = record
 
+    def __reduce__(self):
+        # keeps the record when the error crosses a process boundary (Dask, multiprocessing)
+        return type(self), (str(self), self.record)
+
 
 class Reference:
     """A hand reference (y, z, theta_x) relative to the grasp pose, as a function of time and arm state.

@@ -56,6 +56,10 @@ class FMICallError(FMUError):
             text += f": {message}"
         super().__init__(text)
 
+    def __reduce__(self):
+        # rebuilt from its own arguments, so that it crosses process boundaries (Dask, multiprocessing) intact
+        return type(self), (self.call, self.status, self.time, self.message)
+
 
 class UnreachablePoseError(TeaCosimError, ValueError):
     """An inverse-kinematics target lies outside the arm's workspace or joint limits."""

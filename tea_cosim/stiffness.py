@@ -132,6 +132,10 @@ class StiffnessMeasurementError(TeaCosimError, RuntimeError):
         self.reason = reason
         self.record = record
 
+    def __reduce__(self):
+        # rebuilt from its own arguments, so that it crosses process boundaries (Dask, multiprocessing) intact
+        return type(self), (str(self), self.reason, self.record)
+
 
 @dataclass(frozen=True)
 class StiffnessProcedure:

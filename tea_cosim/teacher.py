@@ -17,7 +17,8 @@ The paper's teachers moved the Jaco2 by hand, in gravity-compensation mode, and 
   (``length_perception`` error) and ``g`` a personal coordination gain near 1;
 * it **stops** a reaction time after the leaf comes off (``reaction_time``: a person notices the snap and
   then stops, so the taught motion runs slightly past the break); a demonstration in which the blade tore or
-  the leaf slid out is discarded, as an operator selecting taught data would, and the leaf replaced.
+  the leaf slid out is discarded, as an operator selecting taught data would, and the leaf replaced; so is a leaf
+  whose stiffness the robot could not measure.
 
 Person-to-person variability draws each teacher's rates and coordination once (``person_scatter``);
 trial-to-trial variability scatters them again for every demonstration (``trial_scatter``) and adds a slow
@@ -246,8 +247,8 @@ class DemonstrationSet:
         read by :func:`tea_cosim.pipeline.load_demonstrations`, ``{"threshold": (t, t)}`` with the split's
         threshold ``t``.
     discarded : dict of str to int
-        Number of demonstrations discarded (the leaf tore or slid out) per group while teaching; empty when
-        not taught.
+        Number of demonstrations discarded (the leaf tore or slid out, or its stiffness could not be measured)
+        per group while teaching; empty when not taught.
     """
 
     low: list
@@ -478,8 +479,11 @@ class SimulatedTeacher:
         Raises
         ------
         TeaCosimError
-            If ``max_attempts_per_demo`` leaves in a row did not come off cleanly.
+            If ``max_attempts_per_demo`` leaves in a row did not come off cleanly (a leaf whose stiffness could not
+            be measured counts as one that did not).
         """
+        from .stiffness import StiffnessMeasurementError
+
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"Parameter `n`: expected a whole number >= 1, got {n!r}")
         if spread not in SPREADS:
@@ -493,7 +497,12 @@ class SimulatedTeacher:
             lo, hi = (edges[i], edges[i + 1]) if spread == "stratified" else (k_low, k_high)
             for _ in range(max_attempts_per_demo):
                 leaf = self.population.draw_in_range(1, lo, hi, rng)[0].parameters
-                demo, _ = self.demonstrate(cosim, leaf, person, rng)
+                try:
+                    demo, _ = self.demonstrate(cosim, leaf, person, rng)
+                except StiffnessMeasurementError:
+                    # no k to record (the lift tore it, or the force change drowned in the sensor's noise):
+                    # the operator takes another leaf, as after a torn demonstration
+                    demo = None
                 if demo is not None:
                     demos.append(demo)
                     break

@@ -199,3 +199,38 @@ def test_the_readme_gives_the_stored_fits_rerun_command():
     head, seeds = core.split(" --seeds ")
     assert head in text and seeds.split(" --evaluations")[0] in text
     assert "--evaluations " + rerun.split("--evaluations ")[1].split()[0] in text
+
+
+@pytest.mark.parametrize("make", [
+    lambda: __import__("tea_cosim.errors", fromlist=["x"]).FMICallError("fmi2DoStep", 3, 1.5, "diverged"),
+    lambda: __import__("tea_cosim.stiffness", fromlist=["x"]).StiffnessMeasurementError("leaf tore", "torn"),
+    lambda: __import__("tea_cosim.cosim", fromlist=["x"]).CoSimulationError("stopped", record={"n": 1}),
+    lambda: InputError("Parameter `k`: must be > 0"),
+])
+def test_errors_cross_process_boundaries(make):
+    """Worker processes (Dask, the calibration's pool) send errors back pickled: they must come back whole."""
+    import pickle
+
+    err = make()
+    again = pickle.loads(pickle.dumps(err))
+    assert type(again) is type(err) and str(again) == str(err)
+    for name in ("call", "status", "time", "message", "reason", "record"):
+        if hasattr(err, name):
+            assert getattr(again, name) == getattr(err, name)
+
+
+def test_a_leaf_that_cannot_be_measured_is_replaced_not_fatal(cosim):
+    from tea_cosim.stiffness import StiffnessMeasurementError
+
+    calls = []
+
+    def measure(c, leaf, rng):
+        calls.append(leaf["branchStiffness"])
+        if len(calls) == 1:
+            raise StiffnessMeasurementError("the force change drowned in the noise", "no force change")
+        return leaf["branchStiffness"]
+
+    teacher = SimulatedTeacher(population=LeafPopulation(), measure=measure, random_state=0)
+    demos, lost = teacher.teach(cosim, 1, 30.0, 110.0, random_state=2, max_attempts_per_demo=5)
+    assert len(demos) == 1 and lost >= 1 and len(calls) == 1 + lost
+    assert demos[0].stiffness == calls[-1]
