@@ -66,6 +66,7 @@ __all__ = [
     "objective_terms",
     "POOLED_TERMS",
     "exponent_identifiability",
+    "EXPONENT_BAND",
     "law_over_seeds",
     "calibrate",
     "CalibrationResult",
@@ -403,13 +404,26 @@ def _law_ratio(k, T, fitted):
             "detail": f"MSE of eq. (10) {law:.1f} vs best ({winner}) {best:.1f} steps^2 over {k.size} demonstrations"}
 
 
+#: T3-exponent's tolerance on the binomial power fit's exponent b.
+EXPONENT_BAND = (0.15, 0.40)
+#: Where the fit aims, 0.02 inside the band (written out: the stored fit's objective used these numbers).
+_EXPONENT_AIM = (0.17, 0.38)
+
+
 def _exponent(fitted):
     if "binomial_power" not in fitted:
         return {"value": float("nan"), "holds": False, "shortfall": 1.0, "detail": "binomial power did not converge"}
     b = float(fitted["binomial_power"].coefficients["b"])
-    short = max(0.0, 0.17 - b) / 0.1 + max(0.0, b - 0.38) / 0.1
-    return {"value": b, "holds": 0.15 <= b <= 0.40, "shortfall": short,
+    short = max(0.0, _EXPONENT_AIM[0] - b) / 0.1 + max(0.0, b - _EXPONENT_AIM[1]) / 0.1
+    return {"value": b, "holds": EXPONENT_BAND[0] <= b <= EXPONENT_BAND[1], "shortfall": short,
             "detail": f"binomial power fit {fitted['binomial_power'].formula}"}
+
+
+def _pooled(samples):
+    """The (k, T) samples of several teachings as one, with the five families fitted to them."""
+    k = np.concatenate([kT[0] for kT in samples])
+    T = np.concatenate([kT[1] for kT in samples])
+    return k, T, _fit_families(k, T)
 
 
 def _t3_law(ev):
@@ -421,7 +435,7 @@ def _t3_exponent(ev):
     return _exponent(_fits(ev)[2])
 
 
-def exponent_identifiability(k, T, n_synthetic=200, band=(0.15, 0.40), random_state=0):
+def exponent_identifiability(k, T, n_synthetic=200, band=EXPONENT_BAND, random_state=0):
     """How often one teaching like this one would give a binomial-power exponent in ``band`` if eq. (10) held exactly.
 
     Synthetic teachings keep the taught stiffnesses and follow eq. (10) exactly, with this teaching's own
@@ -467,8 +481,12 @@ def exponent_identifiability(k, T, n_synthetic=200, band=(0.15, 0.40), random_st
         raise InputError("Parameter `k`: stiffness must be finite and > 0 and T finite")
     if not isinstance(n_synthetic, (int, np.integer)) or n_synthetic < 1:
         raise InputError(f"Parameter `n_synthetic`: expected a whole number >= 1, got {n_synthetic!r}")
-    rng = as_generator(random_state, allow_none=False)
-    fitted = _fit_families(k, T)
+    return _identifiability(k, T, _fit_families(k, T), int(n_synthetic), band,
+                            as_generator(random_state, allow_none=False))
+
+
+def _identifiability(k, T, fitted, n_synthetic, band, rng):
+    """:func:`exponent_identifiability` on validated data whose families are already fitted."""
     if not fitted:
         raise InputError("Parameter `T`: no timing family could be fitted to these data")
     best = min(fitted.values(), key=lambda m: m.mse)
@@ -477,7 +495,7 @@ def exponent_identifiability(k, T, n_synthetic=200, band=(0.15, 0.40), random_st
         relative = T / best.predict(k) - 1.0
         law = PAPER_LAW.predict(k)
     bs = []
-    for _ in range(int(n_synthetic)):
+    for _ in range(n_synthetic):
         synthetic = law * (1.0 + relative * rng.choice([-1.0, 1.0], size=k.size))
         try:
             bs.append(float(fit_timing(k, synthetic, "binomial_power", n_bootstrap=0).coefficients["b"]))
@@ -631,7 +649,8 @@ TARGETS = (
     Target("T3-law", f"{_LAW} is the least-MSE law of the five families", "III-B-2, eq. (10)",
            "MSE of eq. (10) / MSE of the best family, over all taught demonstrations", "<= 1.15", _t3_law),
     Target("T3-exponent", "the binomial power law is convex-rising with b = 0.275", "III-B-2, eq. (10)",
-           "b of the binomial power fit over all taught demonstrations", "0.15 <= b <= 0.40", _t3_exponent),
+           "b of the binomial power fit over all taught demonstrations",
+           f"{EXPONENT_BAND[0]:.2f} <= b <= {EXPONENT_BAND[1]:.2f}", _t3_exponent),
     Target("D1-theta", "stiffer branches need more rotation", "I, II-A",
            "mean final theta_X stiff / soft (Welch), Spearman with k", ">= 1.2, p < 0.05, rho >= 0.5", _d1("theta")),
     Target("D1-translation", "stiffer branches need more translation", "I, II-A",
@@ -757,18 +776,20 @@ def law_over_seeds(world=None, seeds=range(10), cosim=None, n_synthetic=200):
     from .cosim import CoSimulation
 
     cosim = CoSimulation() if cosim is None else cosim
-    rows, ks, Ts = [], [], []
+    if not isinstance(n_synthetic, (int, np.integer)) or n_synthetic < 1:
+        raise InputError(f"Parameter `n_synthetic`: expected a whole number >= 1, got {n_synthetic!r}")
+    rows, samples = [], []
     for s in seeds:
         ev = gather_evidence(world, int(s), cosim, n_measure=0, n_mechanisms=0, learn=False, population_draw=1)
         k, T, fitted = _fits(ev)
-        ident = exponent_identifiability(k, T, n_synthetic=n_synthetic, random_state=int(s))
+        # the teaching's own fits serve the identifiability too (as exponent_identifiability(k, T) would refit them)
+        ident = _identifiability(k, T, fitted, int(n_synthetic), EXPONENT_BAND,
+                                 as_generator(int(s), allow_none=False))
         b = _exponent(fitted)
         rows.append({"seed": int(s), "b": b["value"], "holds": b["holds"], "share_in_band": ident["share_in_band"],
                      "relative_scatter": ident["relative_scatter"]})
-        ks.append(k)
-        Ts.append(T)
-    k, T = np.concatenate(ks), np.concatenate(Ts)
-    fitted = _fit_families(k, T)
+        samples.append((k, T))
+    k, T, fitted = _pooled(samples)
     b = _exponent(fitted)
     pooled = {"b": b["value"], "formula": b["detail"], "law_mse_ratio": _law_ratio(k, T, fitted)["value"],
               "n_demonstrations": int(k.size)}
@@ -898,11 +919,15 @@ def _vector_to_world(base, x, free):
 MAX_DISCARD_SHARE = 0.25
 
 
+def _fitted_targets():
+    """The targets the objective holds the world to: the taught motions' (T, D) and the mechanisms' (P)."""
+    return [t for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
+
+
 def _seed_terms(world, seed, cosim, measure, n_mechanisms):
     """One teach seed's shortfalls, and its taught (k, T) for the pooled terms."""
     from .cosim import CoSimulation
 
-    taught = [t for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
     try:
         # generous attempts: the share discarded is measured (below) rather than ending the evaluation
         ev = gather_evidence(world, int(seed), CoSimulation() if cosim is None else cosim, n_measure=0,
@@ -914,7 +939,7 @@ def _seed_terms(world, seed, cosim, measure, n_mechanisms):
     n_kept = len(ev.group("all"))
     lost = sum(ev.demos.discarded.values())
     terms = {"teaching": max(0.0, lost / (lost + n_kept) - MAX_DISCARD_SHARE) / MAX_DISCARD_SHARE}
-    for t in taught:
+    for t in _fitted_targets():
         terms[t.id] = float(t.measure(ev)["shortfall"])
     k, T, _ = _fits(ev)
     return terms, (k, T)
@@ -962,28 +987,26 @@ def objective_terms(world, seeds=(0, 1), cosim=None, measure=None, n_mechanisms=
     """
     if not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InputError(f"Parameter `workers`: expected a whole number >= 1, got {workers!r}")
-    jobs = [(world, int(s), None, measure, n_mechanisms) for s in seeds]
-    if workers == 1 or len(jobs) == 1:
-        results = [_seed_terms(world, s, cosim, measure, n_mechanisms) for _, s, _, _, _ in jobs]
+    seeds = [int(s) for s in seeds]
+    if workers == 1 or len(seeds) == 1:
+        results = [_seed_terms(world, s, cosim, measure, n_mechanisms) for s in seeds]
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        # forked workers share the loaded FMU library; results come back in seed order
+        # forked workers share the loaded FMU library and make their own co-simulation; results in seed order
+        jobs = [(world, s, None, measure, n_mechanisms) for s in seeds]
         with ProcessPoolExecutor(min(int(workers), len(jobs)), mp_context=multiprocessing.get_context("fork")) as ex:
             results = list(ex.map(_seed_terms_in_worker, jobs))
-    taught = [t.id for t in TARGETS if t.calibrated and t.id[0] in "TDP"]
-    sums = {tid: 0.0 for tid in taught}
+    sums = {t.id: 0.0 for t in _fitted_targets()}
     sums["teaching"] = 0.0
     for terms, _ in results:
         for key, value in terms.items():
             sums[key] += value
     out = {key: value / len(results) for key, value in sums.items()}
-    pooled = [kT for _, kT in results if kT is not None]
-    if pooled:
-        k = np.concatenate([kT[0] for kT in pooled])
-        T = np.concatenate([kT[1] for kT in pooled])
-        fitted = _fit_families(k, T)
+    samples = [kT for _, kT in results if kT is not None]
+    if samples:
+        k, T, fitted = _pooled(samples)
         out["T3-law pooled"] = _law_ratio(k, T, fitted)["shortfall"]
         out["T3-exponent pooled"] = _exponent(fitted)["shortfall"]
     else:

@@ -328,8 +328,9 @@ def gather_evidence(seed, teach=None, settings=(DEFAULT_SETTINGS,), n_leaves=20,
         ev["generated_T"] = np.array([m.motion_time for m in gen[prob.name]], dtype=float)
         grid = np.geomspace(model.k1, model.k2, int(grid_points))
         ev["grid_k"] = grid
-        ev["grid_final"] = np.array([generate(model, k, prob).final_displacement for k in grid])
-        ev["grid_T"] = np.array([generate(model, k, prob).motion_time for k in grid], dtype=float)
+        on_grid = [generate(model, k, prob) for k in grid]
+        ev["grid_final"] = np.array([m.final_displacement for m in on_grid])
+        ev["grid_T"] = np.array([m.motion_time for m in on_grid], dtype=float)
         L = model.padded_length
         ev["low_end"] = model.low.mean_trajectory(L)[-1]
         ev["high_end"] = model.high.mean_trajectory(L)[-1]

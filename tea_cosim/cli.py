@@ -255,12 +255,10 @@ def _check_world(args):
 
 
 def _calibrate(args):
-    from .calibration import calibrate
+    from .calibration import FREE_PARAMETERS, calibrate
     from .world import WORLD_DIR
 
     out = Path(args.out) if args.out else WORLD_DIR / "calibrated.json"
-    from .calibration import FREE_PARAMETERS
-
     by_name = {p.name: p for p in FREE_PARAMETERS}
     unknown = [n for n in (args.free or []) if n not in by_name]
     if unknown:

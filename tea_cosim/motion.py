@@ -265,6 +265,29 @@ class PluckingModel:
         phases = np.minimum(np.arange(T) / max(self.padded_length - 1, 1), 1.0)
         return primitive.mean_at_phases(phases)
 
+    def render_steps(self, trajectory, T):
+        """A motion of ``T`` steps from a trajectory that is computed at a given number of steps, by the rendering.
+
+        For products that are not a single primitive (a trajectory-space or per-step product), which can only
+        be evaluated on a whole number of steps: ``"stretch"`` evaluates them on ``T`` steps; ``"taught_speed"``
+        on the padded axis, keeping its first ``T`` steps and holding the end beyond it (as :meth:`render`).
+
+        Parameters
+        ----------
+        trajectory : callable
+            ``trajectory(n) -> numpy.ndarray`` of shape (n, 3): the motion's mean on ``n`` steps of the phase.
+        T : int
+            Steps of the motion (T(k)).
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 3)
+        """
+        if self.rendering == "stretch":
+            return trajectory(T)
+        full = trajectory(self.padded_length)
+        return full[np.minimum(np.arange(T), self.padded_length - 1)]
+
     def motion_time(self, k):
         """Motion time T(k) in whole steps, by :meth:`tea_cosim.timing.TimingModel.predict_steps`.
 

@@ -166,11 +166,8 @@ class ProductProbabilistic(Strategy):
         a = model.activations(k)
         if self.product == "weight":
             return model.render(combine([model.low, model.high], a), T)
-        if model.rendering == "stretch":
-            return combined_trajectory([model.low, model.high], a, T, self.product, self.noise_var)[0]
-        # the taught speed: the product over the padded axis, its first T steps (the end held beyond it)
-        full = combined_trajectory([model.low, model.high], a, model.padded_length, self.product, self.noise_var)[0]
-        return full[np.minimum(np.arange(T), model.padded_length - 1)]
+        return model.render_steps(
+            lambda n: combined_trajectory([model.low, model.high], a, n, self.product, self.noise_var)[0], T)
 
     def __repr__(self):
         return f"{type(self).__name__}(product={self.product!r}, noise_var={self.noise_var:g})"

@@ -489,12 +489,14 @@ class SimulatedTeacher:
         if spread not in SPREADS:
             raise InputError(f"Parameter `spread`: expected one of {SPREADS}, got {spread!r}")
         rng = as_generator(random_state)
-        edges = (self.population.stratum_edges(int(n), k_low, k_high) if spread == "stratified"
-                 else np.array([k_low] * int(n) + [k_high]))
+        if spread == "stratified":
+            edges = self.population.stratum_edges(int(n), k_low, k_high)
+            bounds = list(zip(edges[:-1], edges[1:]))
+        else:
+            bounds = [(k_low, k_high)] * int(n)
         demos, discarded = [], 0
-        for i in range(int(n)):
+        for i, (lo, hi) in enumerate(bounds):
             person = self.people[i % len(self.people)]
-            lo, hi = (edges[i], edges[i + 1]) if spread == "stratified" else (k_low, k_high)
             for _ in range(max_attempts_per_demo):
                 leaf = self.population.draw_in_range(1, lo, hi, rng)[0].parameters
                 try:

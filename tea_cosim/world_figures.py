@@ -204,7 +204,7 @@ def calibration_history_figure(world):
     return fig
 
 
-def exponent_figure(identifiability, taught_b, band=(0.15, 0.40)):
+def exponent_figure(identifiability, taught_b, band=None):
     """The binomial-power exponent of taught teachings beside what eq. (10) itself would give at their scatter.
 
     Parameters
@@ -213,13 +213,17 @@ def exponent_figure(identifiability, taught_b, band=(0.15, 0.40)):
         As :func:`tea_cosim.calibration.exponent_identifiability` returns it (its ``b``: synthetic exponents).
     taught_b : dict of int to float
         The exponent fitted to each teach seed's taught demonstrations.
-    band : (float, float)
-        T3-exponent's tolerance, shaded.
+    band : (float, float), optional
+        The tolerance shaded; T3-exponent's (:data:`tea_cosim.calibration.EXPONENT_BAND`) by default.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    from .calibration import EXPONENT_BAND
+
+    band = EXPONENT_BAND if band is None else band
+    paper_b = PAPER_LAW.coefficients["b"]
     fig, ax = plt.subplots(figsize=(8.6, 3.4))
     b = np.asarray(identifiability["b"], dtype=float)
     lo, hi = np.quantile(b, [0.01, 0.99]) if b.size else (0.0, 1.0)
@@ -228,7 +232,7 @@ def exponent_figure(identifiability, taught_b, band=(0.15, 0.40)):
     ax.hist(np.clip(b, edges[0], edges[-1]), bins=edges, color="0.7",
             label=f"eq. (10) exactly, at this scatter ({b.size} synthetic teachings)")
     ax.axvspan(*band, color="tab:green", alpha=0.15, label=f"T3-exponent band {band[0]}-{band[1]}")
-    ax.axvline(0.275, color="k", ls="--", lw=1.5, label="paper: b = 0.275")
+    ax.axvline(paper_b, color="k", ls="--", lw=1.5, label=f"paper: b = {paper_b}")
     for seed, value in taught_b.items():
         ax.axvline(value, color="tab:red", lw=1.2)
         ax.text(value, ax.get_ylim()[1] * 0.92, f" {seed}", color="tab:red", fontsize=7)

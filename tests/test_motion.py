@@ -187,6 +187,19 @@ def test_taught_speed_rendering_keeps_the_padded_axis_and_stretch_squeezes_it(mo
     np.testing.assert_allclose(long[-6:], np.repeat(long[-6:-5], 6, axis=0))
 
 
+def test_a_trajectory_on_whole_steps_renders_as_a_primitive_does(model):
+    """render_steps (for products evaluated on n steps) follows the same rendering as render."""
+    from tea_cosim.motion import PluckingModel
+
+    stretch = PluckingModel(model.low, model.high, model.timing, model.k1, model.k2, model.padded_length,
+                            rendering="stretch")
+    for T in (model.motion_time(model.k1), model.padded_length + 5):
+        np.testing.assert_allclose(model.render_steps(model.low.mean_trajectory, T), model.render(model.low, T),
+                                   atol=1e-12)
+        np.testing.assert_allclose(stretch.render_steps(model.high.mean_trajectory, T),
+                                   stretch.render(model.high, T), atol=1e-12)
+
+
 def test_rendering_is_checked():
     from tea_cosim.errors import InputError
     from tea_cosim.motion import PluckingModel
